@@ -1,0 +1,207 @@
+"""The model description: the single source of truth for plant, FMUs and exports.
+
+A description is plain data (JSON): bodies, tree joints with their coordinates,
+loop constraints, actuators and named outputs, plus the DOF the author intends.
+:func:`load` validates a file against ``schema.json`` and then checks that every
+name it references exists; errors name the file and the field.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+import jsonschema
+
+from armrobot.errors import DescriptionError, OutputExistsError
+
+from .constraints import LoopConstraint
+from .forces import Actuator
+from .interfaces import GROUND, Vector3, as_vector3
+from .joints import JOINT_TYPES, Coordinate, Joint
+from .parts import Body
+from .sensors import Output
+
+
+@dataclass(frozen=True)
+class ModelDescription:
+    """A complete, validated model description (SI units, angles in rad)."""
+
+    name: str
+    side: str
+    intended_dof: int
+    bodies: tuple[Body, ...]
+    joints: tuple[Joint, ...]
+    constraints: tuple[LoopConstraint, ...] = ()
+    actuators: tuple[Actuator, ...] = ()
+    outputs: tuple[Output, ...] = ()
+    independent_coordinates: tuple[str, ...] = ()
+    gravity: Vector3 = (0.0, -9.81, 0.0)
+    assembly_tolerance: float = 1e-10
+    metadata: dict = field(default_factory=dict)
+
+    # -- look-ups -------------------------------------------------------
+    def body(self, name: str) -> Body:
+        """The body called `name`."""
+        return next(b for b in self.bodies if b.name == name)
+
+    def output(self, name: str) -> Output:
+        """The output called `name`."""
+        for o in self.outputs:
+            if o.name == name:
+                return o
+        raise DescriptionError(f"model {self.name!r}: no output named {name!r}")
+
+    def actuator(self, name: str) -> Actuator:
+        """The actuator called `name`."""
+        for a in self.actuators:
+            if a.name == name:
+                return a
+        raise DescriptionError(f"model {self.name!r}: no actuator named {name!r}")
+
+    @property
+    def coordinates(self) -> tuple[Coordinate, ...]:
+        """All coordinates, in joint order."""
+        return tuple(c for j in self.joints for c in j.coordinates)
+
+    def coordinate(self, name: str) -> Coordinate:
+        """The coordinate called `name`."""
+        for c in self.coordinates:
+            if c.name == name:
+                return c
+        raise DescriptionError(f"model {self.name!r}: no coordinate named {name!r}")
+
+    def with_defaults(self, values: dict[str, float]) -> "ModelDescription":
+        """A copy whose coordinate defaults are replaced by `values` (rad or m)."""
+        unknown = set(values) - {c.name for c in self.coordinates}
+        if unknown:
+            raise DescriptionError(f"model {self.name!r}: unknown coordinate(s) {sorted(unknown)}")
+        joints = tuple(replace(j, coordinates=tuple(replace(c, default=float(values.get(c.name, c.default)))
+                                                    for c in j.coordinates)) for j in self.joints)
+        return replace(self, joints=joints)
+
+    # -- serialisation --------------------------------------------------
+    def to_dict(self) -> dict:
+        """JSON form; :func:`from_dict` reads it back to an equal description."""
+        return {
+            "name": self.name, "side": self.side, "intended_dof": self.intended_dof,
+            "gravity": list(self.gravity), "assembly_tolerance": self.assembly_tolerance,
+            "independent_coordinates": list(self.independent_coordinates), "metadata": self.metadata,
+            "bodies": [b.to_dict() for b in self.bodies], "joints": [j.to_dict() for j in self.joints],
+            "constraints": [c.to_dict() for c in self.constraints],
+            "actuators": [a.to_dict() for a in self.actuators], "outputs": [o.to_dict() for o in self.outputs],
+        }
+
+
+@lru_cache(maxsize=1)
+def _schema() -> dict:
+    return json.loads(resources.files("armrobot.models").joinpath("schema.json").read_text())
+
+
+def _field_path(error: jsonschema.ValidationError) -> str:
+    path = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in error.absolute_path)
+    return path.lstrip(".") or "(top level)"
+
+
+def from_dict(d: dict, source: str = "<description>") -> ModelDescription:
+    """Validate a JSON-like dict and build the description; errors name `source` and the field."""
+    validator = jsonschema.Draft202012Validator(_schema())
+    errors = sorted(validator.iter_errors(d), key=lambda e: list(e.absolute_path))
+    if errors:
+        e = errors[0]
+        raise DescriptionError(f"{source}: field {_field_path(e)}: {e.message}")
+    for i, j in enumerate(d["joints"]):
+        need = len(JOINT_TYPES[j["type"]].motions)
+        have = len(j.get("coordinates", []))
+        if have != need:
+            raise DescriptionError(f"{source}: field joints[{i}].coordinates: a {j['type']} joint needs "
+                                   f"{need} coordinate(s), got {have}")
+    desc = ModelDescription(
+        name=d["name"], side=d["side"], intended_dof=int(d["intended_dof"]),
+        bodies=tuple(Body.from_dict(b) for b in d["bodies"]),
+        joints=tuple(Joint.from_dict(j) for j in d["joints"]),
+        constraints=tuple(LoopConstraint.from_dict(c) for c in d.get("constraints", [])),
+        actuators=tuple(Actuator.from_dict(a) for a in d.get("actuators", [])),
+        outputs=tuple(Output.from_dict(o) for o in d.get("outputs", [])),
+        independent_coordinates=tuple(d.get("independent_coordinates", [])),
+        gravity=as_vector3(d.get("gravity", (0.0, -9.81, 0.0))),
+        assembly_tolerance=float(d.get("assembly_tolerance", 1e-10)),
+        metadata=dict(d.get("metadata", {})),
+    )
+    check_references(desc, source)
+    return desc
+
+
+def check_references(desc: ModelDescription, source: str = "<description>") -> None:
+    """Check names: unique, and every body / coordinate / output referenced exists."""
+    def fail(field_name: str, msg: str) -> None:
+        raise DescriptionError(f"{source}: field {field_name}: {msg}")
+
+    bodies = [b.name for b in desc.bodies]
+    for kind, names in (("bodies", bodies), ("joints", [j.name for j in desc.joints]),
+                        ("constraints", [c.name for c in desc.constraints]),
+                        ("coordinates", [c.name for c in desc.coordinates]),
+                        ("actuators", [a.name for a in desc.actuators]),
+                        ("outputs", [o.name for o in desc.outputs])):
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            fail(kind, f"duplicate name(s) {dup}")
+    if GROUND in bodies:
+        fail("bodies", f"{GROUND!r} is reserved for the ground frame")
+    known = set(bodies) | {GROUND}
+    for i, j in enumerate(desc.joints):
+        for end in ("parent", "child"):
+            if getattr(j, end) not in known:
+                fail(f"joints[{i}].{end}", f"unknown body {getattr(j, end)!r}")
+        if j.child == GROUND:
+            fail(f"joints[{i}].child", "ground cannot be a joint's child")
+    for i, c in enumerate(desc.constraints):
+        for end in ("body_a", "body_b"):
+            if getattr(c, end) not in known:
+                fail(f"constraints[{i}].{end}", f"unknown body {getattr(c, end)!r}")
+        if c.body_a == c.body_b:
+            fail(f"constraints[{i}]", "a loop constraint needs two different bodies")
+    coords = {c.name for c in desc.coordinates}
+    for i, a in enumerate(desc.actuators):
+        if a.coordinate not in coords:
+            fail(f"actuators[{i}].coordinate", f"unknown coordinate {a.coordinate!r}")
+    outputs = {o.name for o in desc.outputs}
+    for i, a in enumerate(desc.actuators):
+        if a.conjugate_output and a.conjugate_output not in outputs:
+            fail(f"actuators[{i}].conjugate_output", f"unknown output {a.conjugate_output!r}")
+    actuators = {a.name for a in desc.actuators}
+    for i, o in enumerate(desc.outputs):
+        if o.kind == "position" and o.body not in known:
+            fail(f"outputs[{i}].body", f"unknown body {o.body!r}")
+        pool = actuators if o.kind == "torque" else coords
+        for t in o.terms:
+            if o.kind != "position" and t not in pool:
+                fail(f"outputs[{i}].terms", f"unknown {'actuator' if o.kind == 'torque' else 'coordinate'} {t!r}")
+    for n in desc.independent_coordinates:
+        if n not in coords:
+            fail("independent_coordinates", f"unknown coordinate {n!r}")
+
+
+def load(path: str | Path) -> ModelDescription:
+    """Read and validate a description file (JSON)."""
+    path = Path(path)
+    try:
+        d = json.loads(path.read_text())
+    except OSError as e:
+        raise DescriptionError(f"{path}: cannot read: {e.strerror}") from None
+    except json.JSONDecodeError as e:
+        raise DescriptionError(f"{path}: not valid JSON (line {e.lineno}, column {e.colno}): {e.msg}") from None
+    if not isinstance(d, dict):
+        raise DescriptionError(f"{path}: field (top level): expected a JSON object")
+    return from_dict(d, str(path))
+
+
+def save(desc: ModelDescription, path: str | Path, force: bool = False) -> None:
+    """Write `desc` as JSON; an existing file is kept unless `force`."""
+    path = Path(path)
+    if path.exists() and not force:
+        raise OutputExistsError(f"{path}: exists; use --force to overwrite")
+    path.write_text(json.dumps(desc.to_dict(), indent=1) + "\n")

@@ -1,0 +1,1 @@
+"""Bundled robot descriptions, each built from a parameter set (JSON)."""

@@ -1,0 +1,93 @@
+"""`kinarm-exo-4link`: Kinarm's own 4-link description of the exoskeleton.
+
+L1 (upper arm) turns about the shoulder axis, driven by motor 1; L3 (crank,
+length L3_L) turns about the same axis, driven by motor 2; L2 (forearm) is
+pinned at the elbow at distance L1 along L1; L2's rear extension L5 (length
+L3_L at -L2_L5_ANGLE from L2's axis) is joined to L3's tip by the coupler L4
+(parallel to L1, length L1). C_AXIAL is measured from each link's proximal joint
+along its axis, C_ANTERIOR along that axis turned +90°; I is about the centre
+of mass; MOTORn_I is the rotor inertia after the gear.
+
+Coordinates: `shoulder` (L1's global angle = Kinarm L1Ang), `crank` (L3's
+global angle = L2Ang - L2_L5_ANGLE), `elbow` (L2 relative to L1), `coupler`
+and `coupler_slide` (L4 on L3: a cylindrical joint, so that the 3-D loop has
+no redundant constraint).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from ..description import ModelDescription, check_references
+from ..forces import Actuator
+from ..constraints import LoopConstraint
+from ..parts import Body
+from ..sensors import Output
+from . import params as P
+from .planar import base_joint, link, pin, plane, polar, pivot
+
+NAME = "kinarm-exo-4link"
+PARAMETERS = tuple(f"L{i}_{k}" for i in (1, 2, 3, 4) for k in ("M", "I", "C_AXIAL", "C_ANTERIOR")) + (
+    "L3_L", "L2_L5_ANGLE", "MOTOR1_I", "MOTOR2_I", "L1", "L2")
+DEFAULT_PARAMETERS = "kinarm_exo_4link_params.json"
+
+# Kinarm's torque convention (KINARM analysis software): TSHO = T1 - T2, TELB = T2.
+JOINT_TORQUES = (Output("shoulder_torque", "torque", {"motor1": 1.0, "motor2": -1.0}),
+                 Output("elbow_torque", "torque", {"motor2": 1.0}))
+
+
+def kinarm_outputs(shoulder: str, forearm: str, forearm_offset: float, elbow: str, hand_body: str,
+                   hand_point) -> tuple[Output, ...]:
+    """The Kinarm channels every exoskeleton model offers (angles in rad, hand in m)."""
+    return (
+        Output("L1Ang", "angle", {shoulder: 1.0}, 0.0, True),
+        Output("L2Ang", "angle", {forearm: 1.0}, forearm_offset, True),
+        Output("shoulder_angle", "angle", {shoulder: 1.0}),
+        Output("elbow_angle", "angle", {elbow: 1.0}),
+        Output("HandX", "position", body=hand_body, point=hand_point, direction=(1.0, 0.0, 0.0)),
+        Output("HandY", "position", body=hand_body, point=hand_point, direction=(0.0, 0.0, -1.0)),
+    ) + JOINT_TORQUES
+
+
+def build(parameters: str | Path | dict | None = None) -> ModelDescription:
+    """The right-side 4-link description from a Kinarm parameter set (file or dict; None: bundled)."""
+    p = P.read(P.bundled(DEFAULT_PARAMETERS) if parameters is None else parameters, PARAMETERS)
+    A, r, l1 = p["L2_L5_ANGLE"], p["L3_L"], p["L1"]
+    if l1 <= 0 or r <= 0 or p["L2"] <= 0:
+        raise P.DescriptionError(f"{NAME}: lengths L1, L2 and L3_L must be positive")
+
+    def com(i: int, axis_angle: float = 0.0) -> tuple[float, float]:
+        a, n = p[f"L{i}_C_AXIAL"], p[f"L{i}_C_ANTERIOR"]
+        c, s = math.cos(axis_angle), math.sin(axis_angle)
+        return (a * c - n * s, a * s + n * c)
+
+    def mass(i: int) -> tuple[float, float]:
+        return p[f"L{i}_M"], p[f"L{i}_I"]
+
+    base = Body("base", 20.0, (0.0, 0.0, 0.0), ((0.5, 0, 0), (0, 1.0, 0), (0, 0, 0.5)), {"shoulder": pivot(0, 0)})
+    L1 = link("L1", *mass(1), com(1), {"elbow": (l1, 0.0)})
+    L3 = link("L3", *mass(3), com(3), {"tip": (r, 0.0)})
+    L2 = link("L2", *mass(2), com(2), {"L5_tip": polar(r, -A), "hand": (p["L2"], 0.0)})
+    L4 = link("L4", *mass(4), com(4), {"tip": (l1, 0.0)})
+    neutral_shoulder, neutral_elbow = 0.0, math.pi / 2
+    crank0 = neutral_shoulder + neutral_elbow - A
+    joints = (
+        base_joint(base),
+        pin("shoulder", base, "shoulder", L1, None, "shoulder", neutral_shoulder, (-60, 150)),
+        pin("crank", base, "shoulder", L3, None, "crank", crank0),
+        pin("elbow", L1, "elbow", L2, None, "elbow", neutral_elbow, (-5, 165)),
+        pin("coupler", L3, "tip", L4, None, "coupler", neutral_shoulder - crank0, slide="coupler_slide"),
+    )
+    desc = ModelDescription(
+        name=NAME, side="right", intended_dof=2, bodies=(base, L1, L3, L2, L4), joints=joints,
+        constraints=(LoopConstraint("parallelogram", "point", "L4", "L2", L4.frames["tip"], L2.frames["L5_tip"]),),
+        actuators=(Actuator("motor1", "shoulder", p["MOTOR1_I"], "M1Tor", "L1Ang"),
+                   Actuator("motor2", "crank", p["MOTOR2_I"], "M2Tor", "L2Ang")),
+        outputs=kinarm_outputs("shoulder", "crank", A, "elbow", "L2", L2.frames["hand"].position),
+        independent_coordinates=("shoulder", "crank"),
+        metadata={"parameters": p, "source": "Kinarm 4-link exoskeleton description",
+                  "hand": "HandX/HandY: point at L2 along L2 from the elbow (no pointer offset)"},
+    )
+    check_references(desc, NAME)
+    return desc

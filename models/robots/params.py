@@ -1,0 +1,50 @@
+"""Parameter sets: JSON objects of named numbers, checked against the names a builder needs."""
+
+from __future__ import annotations
+
+import json
+import math
+from importlib import resources
+from pathlib import Path
+
+from armrobot.errors import DescriptionError
+
+
+def bundled(filename: str) -> dict:
+    """A parameter set shipped in this package (with its `_comment` fields)."""
+    return json.loads(resources.files("armrobot.models.robots").joinpath(filename).read_text())
+
+
+def read(source: str | Path | dict, required: tuple[str, ...], defaults: dict | None = None) -> dict[str, float]:
+    """Read a parameter set (file path or dict) and check it.
+
+    Keys starting with ``_`` are comments. Missing, unknown and non-finite
+    parameters are errors that name the parameter and the source.
+    """
+    where = "<parameters>" if isinstance(source, dict) else str(source)
+    if isinstance(source, dict):
+        raw = dict(source)
+    else:
+        try:
+            raw = json.loads(Path(source).read_text())
+        except OSError as e:
+            raise DescriptionError(f"{where}: cannot read: {e.strerror}") from None
+        except json.JSONDecodeError as e:
+            raise DescriptionError(f"{where}: not valid JSON (line {e.lineno}): {e.msg}") from None
+        if not isinstance(raw, dict):
+            raise DescriptionError(f"{where}: expected a JSON object of parameters")
+    values = dict(defaults or {})
+    values.update({k: v for k, v in raw.items() if not k.startswith("_")})
+    unknown = sorted(set(values) - set(required))
+    if unknown:
+        raise DescriptionError(f"{where}: unknown parameter(s) {unknown}")
+    missing = [k for k in required if k not in values]
+    if missing:
+        raise DescriptionError(f"{where}: missing parameter(s) {missing}")
+    out = {}
+    for k in required:
+        v = values[k]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise DescriptionError(f"{where}: parameter {k!r} must be a finite number, got {v!r}")
+        out[k] = float(v)
+    return out

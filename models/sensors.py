@@ -1,0 +1,46 @@
+"""Sensors: named outputs of a model.
+
+* ``angle``: an affine map ``offset + sum(terms[c] * q_c)`` of coordinates (rad).
+  With ``global_angle`` it is a segment angle in the ground plane, which
+  mirroring maps to ``pi - angle``.
+* ``position``: a point on a body, projected on a ground `direction` (m).
+* ``torque``: a linear map of actuator loads (N·m), e.g. Kinarm's joint torques.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .interfaces import Vector3, as_vector3
+
+
+@dataclass(frozen=True)
+class Output:
+    """A named output; see the module docstring for the kinds."""
+
+    name: str
+    kind: str
+    terms: dict[str, float] = field(default_factory=dict)
+    offset: float = 0.0
+    global_angle: bool = False
+    body: str | None = None
+    point: Vector3 = (0.0, 0.0, 0.0)
+    direction: Vector3 = (1.0, 0.0, 0.0)
+
+    def to_dict(self) -> dict:
+        """JSON form of the output."""
+        if self.kind == "position":
+            return {"name": self.name, "kind": self.kind, "body": self.body,
+                    "point": list(self.point), "direction": list(self.direction)}
+        out: dict = {"name": self.name, "kind": self.kind, "terms": dict(self.terms)}
+        if self.kind == "angle":
+            out["offset"] = self.offset
+            out["global_angle"] = self.global_angle
+        return out
+
+    @staticmethod
+    def from_dict(d: dict) -> "Output":
+        """Build an output from its (schema-validated) JSON form."""
+        return Output(d["name"], d["kind"], {k: float(v) for k, v in d.get("terms", {}).items()},
+                      float(d.get("offset", 0.0)), bool(d.get("global_angle", False)), d.get("body"),
+                      as_vector3(d.get("point", (0.0, 0.0, 0.0))), as_vector3(d.get("direction", (1.0, 0.0, 0.0))))
