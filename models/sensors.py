@@ -44,3 +44,21 @@ class Output:
         return Output(d["name"], d["kind"], {k: float(v) for k, v in d.get("terms", {}).items()},
                       float(d.get("offset", 0.0)), bool(d.get("global_angle", False)), d.get("body"),
                       as_vector3(d.get("point", (0.0, 0.0, 0.0))), as_vector3(d.get("direction", (1.0, 0.0, 0.0))))
+
+
+def angle_value(output: Output, coordinates: dict[str, "np.ndarray | float"]):
+    """Value (rad) of an ``angle`` output for coordinate values (arrays broadcast)."""
+    return output.offset + sum(w * coordinates[c] for c, w in output.terms.items())
+
+
+def coordinate_from_angle(output: Output, value):
+    """Invert a single-coordinate ``angle`` output: (coordinate name, coordinate value in rad)."""
+    if output.kind != "angle" or len(output.terms) != 1:
+        raise ValueError(f"output {output.name!r} is not a single-coordinate angle")
+    (name, w), = output.terms.items()
+    return name, (value - output.offset) / w
+
+
+def torque_value(output: Output, loads: dict[str, "np.ndarray | float"]):
+    """Value (N·m) of a ``torque`` output for actuator loads by actuator name."""
+    return sum(w * loads[a] for a, w in output.terms.items())

@@ -1,0 +1,67 @@
+"""The in-memory trial: time (s) and named channels in SI units (rad, rad/s, N·m, m)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from armrobot.errors import TrialError
+
+SIDES = {"right": "Right", "left": "Left"}
+
+
+def channel(side: str, name: str) -> str:
+    """Dexterit-E channel label, e.g. channel('right', 'L1Ang') == 'Right_L1Ang'."""
+    return f"{SIDES[side]}_{name}"
+
+
+@dataclass
+class Trial:
+    """One trial: strictly increasing `time` (s) and equally long channels."""
+
+    time: np.ndarray
+    channels: dict[str, np.ndarray]
+    source: str = "<trial>"
+    side: str = "right"
+    metadata: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.time = np.asarray(self.time, dtype=float)
+        check_samples(self.source, "time", self.time)
+        if self.time.size < 2:
+            raise TrialError(f"{self.source}: needs at least 2 samples, has {self.time.size}")
+        steps = np.diff(self.time)
+        if np.any(steps <= 0):
+            k = int(np.flatnonzero(steps <= 0)[0]) + 1
+            raise TrialError(f"{self.source}: time is not strictly increasing at sample {k} (t = {self.time[k]:g} s)")
+        for name, values in self.channels.items():
+            values = np.asarray(values, dtype=float)
+            if values.shape != self.time.shape:
+                raise TrialError(f"{self.source}: channel {name!r} has {values.size} samples, time has {self.time.size}")
+            self.channels[name] = values
+
+    def get(self, name: str) -> np.ndarray:
+        """Channel `name`, checked for NaN / infinite samples."""
+        if name not in self.channels:
+            raise TrialError(f"{self.source}: missing channel {name!r}")
+        values = self.channels[name]
+        check_samples(self.source, name, values, self.time)
+        return values
+
+    def side_channel(self, name: str) -> np.ndarray:
+        """Channel `name` of this trial's side (e.g. 'L1Ang' -> 'Right_L1Ang')."""
+        return self.get(channel(self.side, name))
+
+    def has(self, name: str) -> bool:
+        """Whether the side's channel `name` exists."""
+        return channel(self.side, name) in self.channels
+
+
+def check_samples(source: str, name: str, values: np.ndarray, time: np.ndarray | None = None) -> None:
+    """Raise a TrialError naming the first NaN / infinite sample of `values`."""
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        k = int(bad[0])
+        at = f" (t = {time[k]:g} s)" if time is not None and np.isfinite(time[k]) else ""
+        raise TrialError(f"{source}: channel {name!r} sample {k}{at} is not a finite number")

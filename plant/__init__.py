@@ -1,0 +1,1 @@
+"""The Exudyn plant: build, assemble, audit and simulate a model description."""

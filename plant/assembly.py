@@ -1,0 +1,118 @@
+"""Assembly: find the coordinates that close every loop, given the independent ones.
+
+Gauss–Newton on the dependent coordinates with a backtracking line search; the
+tolerance (m, rad) comes from the description. On failure the error names the
+constraint row with the largest residual. Velocity and acceleration levels
+follow from the constraint Jacobian.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from armrobot.errors import AssemblyError
+
+from .system import Plant
+
+
+@dataclass
+class AssemblyReport:
+    """What an assembly did: iterations, final residual (m or rad) and its worst constraint row."""
+
+    converged: bool
+    iterations: int
+    residual: float
+    worst_row: str
+    tolerance: float
+    history: list[float] = field(default_factory=list)
+
+    def summary(self) -> str:
+        """One line for the user."""
+        state = "converged" if self.converged else "did not converge"
+        return (f"assembly {state} in {self.iterations} iteration(s): max residual {self.residual:.2e} "
+                f"(tolerance {self.tolerance:.0e}) at {self.worst_row}")
+
+
+class Assembler:
+    """Assembly of one plant with a fixed choice of prescribed coordinates."""
+
+    def __init__(self, plant: Plant, prescribed: list[str] | tuple[str, ...]):
+        self.plant = plant
+        unknown = [n for n in prescribed if n not in plant.index]
+        if unknown:
+            raise AssemblyError(f"{plant.description.name}: unknown coordinate(s) {unknown}")
+        self.prescribed = np.array([plant.index[n] for n in prescribed], dtype=int)
+        fixed = set(self.prescribed) | set(plant.locked)
+        self.free = np.array([i for i in range(plant.n) if i not in fixed], dtype=int)
+        self.rows = np.array([k for k, r in enumerate(plant.rows) if not r.name.endswith(".locked")], dtype=int)
+        self.tolerance = plant.description.assembly_tolerance
+
+    def _residual(self, q: np.ndarray) -> np.ndarray:
+        return self.plant.constraint_residual(q)[self.rows]
+
+    def _report(self, q: np.ndarray, it: int, history: list[float]) -> AssemblyReport:
+        r = self._residual(q)
+        worst = int(np.argmax(np.abs(r))) if r.size else 0
+        name = self.plant.rows[self.rows[worst]].name if r.size else "-"
+        res = float(np.abs(r).max()) if r.size else 0.0
+        return AssemblyReport(res <= self.tolerance, it, res, name, self.tolerance, history)
+
+    def positions(self, values: np.ndarray, guess: np.ndarray | None = None, max_iterations: int = 50,
+                  raise_on_failure: bool = True) -> tuple[np.ndarray, AssemblyReport]:
+        """Coordinates (rad, m) with the prescribed ones at `values`, loops closed."""
+        q = (self.plant.default_coordinates() if guess is None else np.array(guess, dtype=float))
+        q[self.prescribed] = values
+        for i in self.plant.locked:
+            q[i] = self.plant.coordinates[i].default
+        r = self._residual(q)
+        history = [float(np.abs(r).max()) if r.size else 0.0]
+        it = 0
+        while history[-1] > self.tolerance and it < max_iterations:
+            it += 1
+            J = self.plant.constraint_jacobian(q)[np.ix_(self.rows, self.free)]
+            dq = np.linalg.lstsq(J, -r, rcond=None)[0]
+            step, norm = 1.0, np.linalg.norm(r)
+            while step > 1e-4:
+                trial = q.copy()
+                trial[self.free] += step * dq
+                r_trial = self._residual(trial)
+                if np.linalg.norm(r_trial) < norm or step <= 1e-4 * 2:
+                    break
+                step /= 2
+            q, r = trial, r_trial
+            history.append(float(np.abs(r).max()))
+        report = self._report(q, it, history)
+        if not report.converged and raise_on_failure:
+            raise AssemblyError(f"{self.plant.description.name}: cannot assemble: constraint {report.worst_row} "
+                                f"has residual {report.residual:.3g} after {it} iterations "
+                                f"(tolerance {self.tolerance:.0e})")
+        return q, report
+
+    def velocities(self, q: np.ndarray, rates: np.ndarray) -> np.ndarray:
+        """Coordinate rates consistent with the loops, given the prescribed rates."""
+        J = self.plant.constraint_jacobian(q)[self.rows]
+        v = np.zeros(self.plant.n)
+        v[self.prescribed] = rates
+        v[self.free] = np.linalg.lstsq(J[:, self.free], -J[:, self.prescribed] @ rates, rcond=None)[0]
+        return v
+
+    def accelerations(self, q: np.ndarray, v: np.ndarray, accelerations: np.ndarray) -> np.ndarray:
+        """Coordinate accelerations consistent with the loops: C_q q'' = -(C_q q')_q q'."""
+        J = self.plant.constraint_jacobian(q)[self.rows]
+        a = np.zeros(self.plant.n)
+        a[self.prescribed] = accelerations
+        gamma = -self.convective_term(q, v)
+        a[self.free] = np.linalg.lstsq(J[:, self.free], gamma - J[:, self.prescribed] @ accelerations, rcond=None)[0]
+        return a
+
+    def convective_term(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """(C_q q')_q q' by a central difference of C_q along q' (step scaled to 1e-5 of a radian)."""
+        speed = float(np.abs(v).max())
+        if speed == 0.0:
+            return np.zeros(self.rows.size)
+        eps = 1e-5 / speed
+        Jp = self.plant.constraint_jacobian(q + eps * v)[self.rows]
+        Jm = self.plant.constraint_jacobian(q - eps * v)[self.rows]
+        return (Jp - Jm) @ v / (2 * eps)

@@ -1,0 +1,95 @@
+"""DOF audit: Grübler count, numerical DOF and redundant constraints, rule violations.
+
+The numerical DOF is n − rank(C_q) of the assembled Exudyn system (locked
+coordinates included as constraint rows); redundant constraints are rows − rank.
+The rank uses singular values above 1e-9 of the largest.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from armrobot.errors import AssemblyError
+from armrobot.models.description import ModelDescription
+from armrobot.models.rules import GrublerCount, grubler, rule_violations
+
+from .assembly import Assembler, AssemblyReport
+from .system import Plant
+
+RANK_TOLERANCE = 1e-9
+
+
+@dataclass
+class DofAudit:
+    """Result of :func:`audit`."""
+
+    description: ModelDescription
+    grubler: GrublerCount
+    coordinates: int
+    constraint_rows: int
+    numerical_dof: int | None
+    redundant: int | None
+    violations: list[str]
+    assembly: AssemblyReport | None
+    assembly_error: str | None = None
+
+    @property
+    def consistent(self) -> bool:
+        """Declared, Grübler and numerical DOF agree, no redundancy, no rule violated."""
+        return (self.numerical_dof is not None and self.redundant == 0 and not self.violations
+                and self.description.intended_dof == self.grubler.dof == self.numerical_dof)
+
+    def lines(self) -> list[str]:
+        """The printed report."""
+        d = self.description
+        joints = Counter(j.type for j in d.joints)
+        loops = Counter(c.type for c in d.constraints)
+        locked = self.grubler.locked_coordinates
+        out = [
+            f"model: {d.name} ({d.side})",
+            f"bodies: {len(d.bodies)} ({', '.join(b.name for b in d.bodies)})",
+            f"joints: {len(d.joints)} ({', '.join(f'{t} {n}' for t, n in sorted(joints.items()))})",
+            f"coordinates: {self.coordinates} ({locked} locked)",
+            f"loop constraints: {len(d.constraints)} ({', '.join(f'{t} {n}' for t, n in sorted(loops.items())) or 'none'})",
+            f"declared DOF: {d.intended_dof}",
+            f"Grübler DOF: {self.grubler.dof}",
+        ]
+        if self.assembly is not None:
+            out.append(self.assembly.summary())
+        if self.assembly_error:
+            out.append(f"assembly failed: {self.assembly_error}")
+        out.append(f"numerical DOF: {self.numerical_dof if self.numerical_dof is not None else 'n/a'}")
+        out.append(f"redundant constraints: {self.redundant if self.redundant is not None else 'n/a'}")
+        out.append(f"rule violations: {len(self.violations)}")
+        out += [f"  {v}" for v in self.violations]
+        out.append("audit: " + ("consistent" if self.consistent else "INCONSISTENT"))
+        return out
+
+
+def constraint_rank(jacobian: np.ndarray) -> int:
+    """Numerical rank of a constraint Jacobian."""
+    if jacobian.size == 0:
+        return 0
+    s = np.linalg.svd(jacobian, compute_uv=False)
+    return int((s > RANK_TOLERANCE * s.max()).sum()) if s.max() > 0 else 0
+
+
+def audit(desc: ModelDescription) -> DofAudit:
+    """Audit `desc`: assemble at its default independent coordinates and rank the constraint Jacobian."""
+    plant = Plant(desc)
+    violations = rule_violations(desc)
+    count = grubler(desc)
+    try:
+        assembler = Assembler(plant, desc.independent_coordinates)
+        q, report = assembler.positions(plant.default_coordinates()[assembler.prescribed])
+    except AssemblyError as e:
+        return DofAudit(desc, count, plant.n, len(plant.rows), None, None, violations, None, str(e))
+    rank = constraint_rank(plant.constraint_jacobian(q))
+    redundant = len(plant.rows) - rank
+    if redundant:
+        violations.append(f"rule 6 (no redundant constraints): {redundant} redundant constraint row(s); "
+                          "free an out-of-plane motion (e.g. revolute -> cylindrical) instead of loosening tolerances")
+    return DofAudit(desc, count, plant.n, len(plant.rows), plant.n - rank, redundant, violations, report)

@@ -1,0 +1,165 @@
+"""Forward, inverse and mixed dynamics of a plant.
+
+* Inverse dynamics at a consistent state (q, q', q''): the loads u at chosen
+  coordinates solve  M q'' - f(q, q') = S u - C_q^T μ  (μ: constraint forces).
+* Mixed dynamics: coordinates prescribed from a time series (as many as the
+  model has DOF) are assembled, differentiated and passed to inverse dynamics
+  sample by sample, so the loads are exactly those at the prescribed
+  coordinates; loads of actuators elsewhere are part of f.
+* Forward dynamics: Exudyn's implicit generalized-α integrator (spectral radius
+  1, i.e. the energy-conserving trapezoidal rule) on the index-3 DAE, with
+  actuator loads interpolated linearly between their samples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import exudyn as exu
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline
+
+from armrobot.errors import ArmrobotError
+
+from .assembly import Assembler
+from .motion import DEFAULT_CUTOFF_HZ, differentiate
+from .system import Plant, quiet
+
+
+@dataclass
+class Motion:
+    """Coordinates (rad, m), rates and accelerations at sample times (s); arrays are (samples, n)."""
+
+    times: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray | None = None
+
+    def coordinate(self, plant: Plant, name: str) -> np.ndarray:
+        """The time series of one coordinate."""
+        return self.q[:, plant.index[name]]
+
+
+def inverse_dynamics(plant: Plant, q: np.ndarray, v: np.ndarray, a: np.ndarray, at: list[str]) -> np.ndarray:
+    """Loads (N·m or N) needed at coordinates `at` for the consistent state (q, q', q'')."""
+    M = plant.mass_matrix(q)
+    f = plant.generalized_forces(q, v)
+    C = plant.constraint_jacobian(q)
+    S = np.zeros((plant.n, len(at)))
+    for k, name in enumerate(at):
+        S[plant.index[name], k] = 1.0
+    A = np.hstack([S, -C.T])
+    rhs = M @ a - f
+    x, *_ = np.linalg.lstsq(A, rhs, rcond=None)
+    scale = max(1.0, float(np.abs(rhs).max()))
+    if np.abs(A @ x - rhs).max() > 1e-8 * scale:
+        raise ArmrobotError(f"{plant.description.name}: loads at {at} cannot produce this motion "
+                            f"(prescribe as many independent coordinates as the model has DOF)")
+    return x[: len(at)]
+
+
+def prescribed_motion(plant: Plant, times: np.ndarray, values: dict[str, np.ndarray],
+                      rates: dict[str, np.ndarray] | None = None, accelerations: dict[str, np.ndarray] | None = None,
+                      cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> Motion:
+    """Full, loop-consistent motion from prescribed coordinate time series (rad or m).
+
+    Rates and accelerations that are given are used as they are; the others
+    come from the smoothing spline of :mod:`armrobot.plant.motion` (then the
+    smoothed values are used as well, so that the three stay consistent).
+    """
+    names = list(values)
+    assembler = Assembler(plant, names)
+    times = np.asarray(times, dtype=float)
+    P = np.column_stack([values[n] for n in names])
+    if rates is None or accelerations is None:
+        smooth = [differentiate(times, P[:, k], cutoff_hz) for k in range(len(names))]
+        P = np.column_stack([s[0] for s in smooth])
+        Pd = np.column_stack([rates[n] for n in names]) if rates else np.column_stack([s[1] for s in smooth])
+        Pdd = np.column_stack([accelerations[n] for n in names]) if accelerations else np.column_stack([s[2] for s in smooth])
+    else:
+        Pd = np.column_stack([rates[n] for n in names])
+        Pdd = np.column_stack([accelerations[n] for n in names])
+    N = times.size
+    q, v, a = np.zeros((N, plant.n)), np.zeros((N, plant.n)), np.zeros((N, plant.n))
+    guess = None
+    for i in range(N):
+        q[i], _ = assembler.positions(P[i], guess)
+        v[i] = assembler.velocities(q[i], Pd[i])
+        a[i] = assembler.accelerations(q[i], v[i], Pdd[i])
+        # Continuation: a first-order prediction of the next sample is the next initial guess.
+        guess = q[i] + v[i] * (times[i + 1] - times[i]) if i + 1 < N else None
+    return Motion(times, q, v, a)
+
+
+def mixed_dynamics(plant: Plant, times: np.ndarray, values: dict[str, np.ndarray],
+                   rates: dict[str, np.ndarray] | None = None, accelerations: dict[str, np.ndarray] | None = None,
+                   loads: dict[str, np.ndarray] | None = None,
+                   cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> tuple[Motion, np.ndarray]:
+    """Motion and loads (samples × prescribed, N·m or N) needed at the prescribed coordinates.
+
+    `loads` are time series of other actuators (by actuator name), applied as given.
+    """
+    motion = prescribed_motion(plant, times, values, rates, accelerations, cutoff_hz)
+    names = list(values)
+    out = np.zeros((motion.times.size, len(names)))
+    loads = loads or {}
+    for i in range(motion.times.size):
+        plant.set_loads({k: float(u[i]) for k, u in loads.items()})
+        out[i] = inverse_dynamics(plant, motion.q[i], motion.v[i], motion.a[i], names)
+    plant.set_loads({})
+    return motion, out
+
+
+def kinetic_energy(plant: Plant, q: np.ndarray, v: np.ndarray) -> float:
+    """Kinetic energy ½ q'ᵀ M q' (J), rotor inertias included."""
+    return 0.5 * float(v @ plant.mass_matrix(q) @ v)
+
+
+def _solver_settings(end_time: float, steps: int) -> exu.SimulationSettings:
+    s = exu.SimulationSettings()
+    ti = s.timeIntegration
+    ti.endTime = end_time
+    ti.numberOfSteps = steps
+    ti.generalizedAlpha.spectralRadius = 1.0
+    ti.newton.relativeTolerance = 1e-12
+    ti.newton.absoluteTolerance = 1e-12
+    ti.newton.useModifiedNewton = True
+    ti.verboseMode = 0
+    s.displayComputationTime = False
+    s.displayStatistics = False
+    s.solution.file.write = False
+    s.solution.sensors.writePeriod = end_time / steps
+    return s
+
+
+def forward_dynamics(plant: Plant, times: np.ndarray, loads: dict[str, np.ndarray], q0: np.ndarray,
+                     v0: np.ndarray, max_step: float = 1e-3) -> Motion:
+    """Integrate from the consistent state (q0, v0) over `times` (s) with actuator load samples.
+
+    Loads are interpolated linearly between samples; the integrator takes equal
+    steps of at most `max_step` (s); the motion at the sample times comes from
+    cubic Hermite interpolation of the steps.
+    """
+    times = np.asarray(times, dtype=float)
+    for name, u in loads.items():
+        if not np.all(np.isfinite(u)):
+            bad = int(np.flatnonzero(~np.isfinite(u))[0])
+            raise ArmrobotError(f"load {name!r}: sample {bad} (t = {times[bad]:g} s) is not finite")
+    span = float(times[-1] - times[0])
+    steps = max(1, int(np.ceil(span / max_step)))
+    plant.set_state(q0, v0, exu.ConfigurationType.Initial)
+    t0 = float(times[0])
+    plant.set_load_functions({k: (lambda t, u=np.asarray(u, float): float(np.interp(t + t0, times, u)))
+                              for k, u in loads.items()})
+    try:
+        with quiet():
+            ok = plant.mbs.SolveDynamic(_solver_settings(span, steps), solverType=exu.DynamicSolverType.GeneralizedAlpha)
+        if ok is False:
+            raise ArmrobotError(f"{plant.description.name}: forward dynamics failed (Newton did not converge)")
+        Q, V = plant.recorded_motion()
+    finally:
+        plant.set_load_functions(None)
+    t = Q[:, 0] + t0
+    _, keep = np.unique(t, return_index=True)
+    spline = CubicHermiteSpline(t[keep], Q[keep, 1:], V[keep, 1:], axis=0)
+    return Motion(times, spline(times), spline.derivative()(times))

@@ -1,0 +1,82 @@
+"""Replay recorded channels through the plant: angles -> motor torques, torques -> angles.
+
+Channels are keyed by output names of the description (e.g. ``L1Ang``); motor
+torques by actuator name, in the recorded (channel) convention.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from armrobot.errors import ArmrobotError
+
+from . import channels
+from .assembly import Assembler
+from .dynamics import Motion, forward_dynamics, mixed_dynamics
+from .motion import DEFAULT_CUTOFF_HZ, differentiate
+from .system import Plant
+
+ANGLE_OUTPUTS = ("L1Ang", "L2Ang")
+
+
+def _prescribed_actuators(plant: Plant, coordinates: list[str]) -> list[str]:
+    by_coordinate = {a.coordinate: a.name for a in plant.description.actuators}
+    missing = [c for c in coordinates if c not in by_coordinate]
+    if missing:
+        raise ArmrobotError(f"{plant.description.name}: no actuator on prescribed coordinate(s) {missing}")
+    return [by_coordinate[c] for c in coordinates]
+
+
+def motor_torques(plant: Plant, time: np.ndarray, angles: dict[str, np.ndarray],
+                  rates: dict[str, np.ndarray] | None = None, accelerations: dict[str, np.ndarray] | None = None,
+                  cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> tuple[Motion, dict[str, np.ndarray]]:
+    """Mixed dynamics of recorded angles (rad): the motion and the torques (N·m) by actuator
+    (channel convention) plus every torque output (e.g. shoulder_torque)."""
+    desc = plant.description
+    values = channels.coordinates_from_angles(desc, angles)
+    r = channels.coordinate_rates(desc, rates) if rates else None
+    a = channels.coordinate_rates(desc, accelerations) if accelerations else None
+    motion, loads = mixed_dynamics(plant, time, values, r, a, cutoff_hz=cutoff_hz)
+    by_actuator = dict(zip(_prescribed_actuators(plant, list(values)), loads.T))
+    out = channels.channel_torques(desc, by_actuator)
+    out.update(channels.torque_outputs(desc, by_actuator))
+    return motion, out
+
+
+def initial_state(plant: Plant, angles: dict[str, float] | None = None,
+                  rates: dict[str, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Assembled state from angle outputs (rad) and their rates (rad/s); None: the neutral pose at rest."""
+    desc = plant.description
+    if angles is None:
+        names = list(desc.independent_coordinates)
+        values = {n: plant.default_coordinates()[plant.index[n]] for n in names}
+        rate_values = {n: 0.0 for n in names}
+    else:
+        values = channels.coordinates_from_angles(desc, angles)
+        rate_values = channels.coordinate_rates(desc, rates or {k: 0.0 for k in angles})
+        names = list(values)
+    assembler = Assembler(plant, names)
+    q, _ = assembler.positions(np.array([values[n] for n in names]))
+    v = assembler.velocities(q, np.array([rate_values[n] for n in names]))
+    return q, v
+
+
+def trial_start(time: np.ndarray, angles: dict[str, np.ndarray], rates: dict[str, np.ndarray] | None,
+                cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> tuple[dict[str, float], dict[str, float]]:
+    """Angles and rates at a trial's first sample; rates from the smoothing spline when not recorded."""
+    start = {k: float(v[0]) for k, v in angles.items()}
+    if rates:
+        return start, {k: float(v[0]) for k, v in rates.items()}
+    return start, {k: float(differentiate(time, v, cutoff_hz)[1][0]) for k, v in angles.items()}
+
+
+def motion_from_torques(plant: Plant, time: np.ndarray, torques: dict[str, np.ndarray],
+                        start: tuple[np.ndarray, np.ndarray]) -> tuple[Motion, dict[str, np.ndarray]]:
+    """Forward dynamics under channel torques (N·m, by actuator) from state `start`;
+    returns the motion and every angle output (rad) at the sample times."""
+    desc = plant.description
+    loads = channels.loads_from_channel_torques(desc, torques)
+    motion = forward_dynamics(plant, time, loads, *start)
+    values = {n: motion.q[:, i] for i, n in enumerate(plant.names)}
+    names = [o.name for o in desc.outputs if o.kind == "angle"]
+    return motion, channels.angles(desc, values, names)
