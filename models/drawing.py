@@ -69,7 +69,8 @@ def draw(desc: ModelDescription, values: dict[str, float], path: str | Path, for
                plt.Line2D([], [], ls="", marker="s", mfc="white", mec="black", label="cylindrical joint"),
                plt.Line2D([], [], ls="", marker="x", mew=2.5, color="crimson", label="loop (point) constraint"),
                plt.Line2D([], [], ls="", marker="*", color="darkgreen", label="hand / hand rest")]
-    ax.legend(handles=handles, loc="lower left", fontsize=8)
+    ax.legend(handles=handles, loc="upper left", fontsize=8)
+    ax.margins(0.12)
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     ax.set_xlabel("x: subject's right (m)")

@@ -61,8 +61,28 @@ class Assembler:
 
     def positions(self, values: np.ndarray, guess: np.ndarray | None = None, max_iterations: int = 50,
                   raise_on_failure: bool = True) -> tuple[np.ndarray, AssemblyReport]:
-        """Coordinates (rad, m) with the prescribed ones at `values`, loops closed."""
-        q = (self.plant.default_coordinates() if guess is None else np.array(guess, dtype=float))
+        """Coordinates (rad, m) with the prescribed ones at `values`, loops closed.
+
+        Without a `guess` the assembly starts at the description's defaults and
+        follows a continuation path (steps of at most 0.1 in the prescribed
+        coordinates), which keeps every loop on the branch the defaults lie on.
+        """
+        values = np.asarray(values, dtype=float)
+        if guess is not None:
+            return self._newton(values, np.array(guess, dtype=float), max_iterations, raise_on_failure)
+        q = self.plant.default_coordinates()
+        start = q[self.prescribed].copy()
+        steps = max(1, int(np.ceil(np.abs(values - start).max() / self.CONTINUATION_STEP))) if values.size else 1
+        for k in range(1, steps + 1):
+            q, report = self._newton(start + (values - start) * k / steps, q, max_iterations,
+                                     raise_on_failure or k < steps)
+        return q, report
+
+    CONTINUATION_STEP = 0.1
+
+    def _newton(self, values: np.ndarray, q: np.ndarray, max_iterations: int,
+                raise_on_failure: bool) -> tuple[np.ndarray, AssemblyReport]:
+        q = q.copy()
         q[self.prescribed] = values
         for i in self.plant.locked:
             q[i] = self.plant.coordinates[i].default
@@ -74,11 +94,11 @@ class Assembler:
             J = self.plant.constraint_jacobian(q)[np.ix_(self.rows, self.free)]
             dq = np.linalg.lstsq(J, -r, rcond=None)[0]
             step, norm = 1.0, np.linalg.norm(r)
-            while step > 1e-4:
+            while True:  # backtracking: halve the step until the residual decreases
                 trial = q.copy()
                 trial[self.free] += step * dq
                 r_trial = self._residual(trial)
-                if np.linalg.norm(r_trial) < norm or step <= 1e-4 * 2:
+                if np.linalg.norm(r_trial) < norm or step < 1e-3:
                     break
                 step /= 2
             q, r = trial, r_trial

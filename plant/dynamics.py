@@ -40,6 +40,22 @@ class Motion:
         return self.q[:, plant.index[name]]
 
 
+def check_ranges(plant: Plant, times: np.ndarray, q: np.ndarray, what: str) -> None:
+    """Raise if a coordinate with a documented range leaves it (e.g. towards a dead centre)."""
+    for i, c in enumerate(plant.coordinates):
+        if c.range is None:
+            continue
+        lo, hi = c.range
+        out = np.flatnonzero((q[:, i] < lo - 1e-9) | (q[:, i] > hi + 1e-9))
+        if out.size:
+            k = int(out[0])
+            raise ArmrobotError(f"{plant.description.name}: {what}: coordinate {c.name!r} = "
+                                f"{np.degrees(q[k, i]) if c.kind == 'rotation' else q[k, i]:.4g}"
+                                f"{' deg' if c.kind == 'rotation' else ' m'} at sample {k} (t = {times[k]:g} s) "
+                                f"is outside its range [{np.degrees(lo) if c.kind == 'rotation' else lo:.4g}, "
+                                f"{np.degrees(hi) if c.kind == 'rotation' else hi:.4g}]")
+
+
 def inverse_dynamics(plant: Plant, q: np.ndarray, v: np.ndarray, a: np.ndarray, at: list[str]) -> np.ndarray:
     """Loads (N·m or N) needed at coordinates `at` for the consistent state (q, q', q'')."""
     M = plant.mass_matrix(q)
@@ -88,6 +104,7 @@ def prescribed_motion(plant: Plant, times: np.ndarray, values: dict[str, np.ndar
         a[i] = assembler.accelerations(q[i], v[i], Pdd[i])
         # Continuation: a first-order prediction of the next sample is the next initial guess.
         guess = q[i] + v[i] * (times[i + 1] - times[i]) if i + 1 < N else None
+    check_ranges(plant, times, q, "prescribed motion")
     return Motion(times, q, v, a)
 
 
@@ -121,9 +138,10 @@ def _solver_settings(end_time: float, steps: int) -> exu.SimulationSettings:
     ti.endTime = end_time
     ti.numberOfSteps = steps
     ti.generalizedAlpha.spectralRadius = 1.0
-    ti.newton.relativeTolerance = 1e-12
+    ti.newton.relativeTolerance = 1e-10
     ti.newton.absoluteTolerance = 1e-12
     ti.newton.useModifiedNewton = True
+    ti.newton.modifiedNewtonJacUpdatePerStep = True  # measured faster than reusing across steps
     ti.verboseMode = 0
     s.displayComputationTime = False
     s.displayStatistics = False
@@ -153,13 +171,17 @@ def forward_dynamics(plant: Plant, times: np.ndarray, loads: dict[str, np.ndarra
                               for k, u in loads.items()})
     try:
         with quiet():
-            ok = plant.mbs.SolveDynamic(_solver_settings(span, steps), solverType=exu.DynamicSolverType.GeneralizedAlpha)
-        if ok is False:
-            raise ArmrobotError(f"{plant.description.name}: forward dynamics failed (Newton did not converge)")
+            plant.mbs.SolveDynamic(_solver_settings(span, steps), solverType=exu.DynamicSolverType.GeneralizedAlpha)
         Q, V = plant.recorded_motion()
+    except exu.SolverError:
+        Q, _ = plant.recorded_motion()
+        at = float(Q[-1, 0]) + t0 if Q.size else t0
+        raise ArmrobotError(f"{plant.description.name}: forward dynamics failed at t = {at:.4g} s: Newton did not "
+                            "converge (has the linkage reached a dead centre or left its coordinate ranges?)") from None
     finally:
         plant.set_load_functions(None)
     t = Q[:, 0] + t0
     _, keep = np.unique(t, return_index=True)
+    check_ranges(plant, t, Q[:, 1:], "forward dynamics")
     spline = CubicHermiteSpline(t[keep], Q[keep, 1:], V[keep, 1:], axis=0)
     return Motion(times, spline(times), spline.derivative()(times))

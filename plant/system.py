@@ -36,11 +36,12 @@ AXIS_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 @contextmanager
 def quiet():
     """Silence Exudyn's console banners; its errors still raise Python exceptions."""
-    exu.SetWriteToConsole(False)
+    before = exu.config.printToConsole
+    exu.config.printToConsole = False
     try:
         yield
     finally:
-        exu.SetWriteToConsole(True)
+        exu.config.printToConsole = before
 
 
 @dataclass(frozen=True)
@@ -148,11 +149,10 @@ class Plant:
                                     for i in range(self.n)]
         rows: list[tuple[str, int, int]] = []  # (name, object, local AE index)
         for c in desc.constraints:
-            ma, Ra = self._marker(c.body_a, c.frame_a.p, c.frame_a.R)
-            mb, Rb = self._marker(c.body_b, c.frame_b.p, c.frame_b.R)
+            ma = self._marker(c.body_a, c.frame_a.p, c.frame_a.R)
+            mb = self._marker(c.body_b, c.frame_b.p, c.frame_b.R)
             axes = CONSTRAINT_AXES[c.type]
-            obj = mbs.AddObject(ObjectJointGeneric(markerNumbers=[ma, mb], constrainedAxes=list(axes),
-                                                   rotationMarker0=Ra, rotationMarker1=Rb))
+            obj = mbs.AddObject(ObjectJointGeneric(markerNumbers=[ma, mb], constrainedAxes=list(axes)))
             rows += [(f"{c.name}.{AXIS_NAMES[k]}", obj, k) for k, on in enumerate(axes) if on]
         self.locked = [i for i, c in enumerate(self.coordinates) if c.locked]
         for i in self.locked:
@@ -164,7 +164,7 @@ class Plant:
         self._outputs = {}
         for o in desc.outputs:
             if o.kind == "position":
-                self._outputs[o.name] = (self._marker(o.body, np.asarray(o.point), np.eye(3))[0],
+                self._outputs[o.name] = (self._marker(o.body, np.asarray(o.point), np.eye(3)),
                                          np.asarray(o.direction, dtype=float))
         self._sensors = [mbs.AddSensor(SensorNode(nodeNumber=self.node, storeInternal=True, outputVariableType=t))
                          for t in (exu.OutputVariableType.Coordinates, exu.OutputVariableType.Coordinates_t)]
@@ -178,14 +178,14 @@ class Plant:
             self._solver.InitializeSolver(self.mbs, self.settings)
         self.n_ae = self._solver.GetAEsize()
 
-    def _marker(self, body: str, point: np.ndarray, rotation: np.ndarray) -> tuple[int, np.ndarray]:
-        """A rigid marker at `point` (body coordinates) and the frame rotation in the marker's axes."""
+    def _marker(self, body: str, point: np.ndarray, rotation: np.ndarray) -> int:
+        """A rigid marker whose frame is (`point`, `rotation`) given in `body` coordinates."""
         if body == GROUND:
-            return self.mbs.AddMarker(MarkerBodyRigid(bodyNumber=self.ground, localPosition=list(point))), rotation
+            return self.mbs.AddMarker(MarkerBodyRigid(bodyNumber=self.ground,
+                                                      localHT=exu.HT(rotation=rotation, translation=list(point))))
         link, R_LB, p_LB = self._body_link[body]
-        m = self.mbs.AddMarker(MarkerKinematicTreeRigid(objectNumber=self.tree, linkNumber=link,
-                                                        localPosition=list(R_LB @ point + p_LB)))
-        return m, R_LB @ rotation
+        frame = exu.HT(rotation=R_LB @ rotation, translation=list(R_LB @ point + p_LB))
+        return self.mbs.AddMarker(MarkerKinematicTreeRigid(objectNumber=self.tree, linkNumber=link, localHT=frame))
 
     # -- state -------------------------------------------------------------
     @property
