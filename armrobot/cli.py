@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import ArmrobotError, TrialError
+from armrobot.errors import ArmrobotError, AssemblyError
 
 SIDES = ("right", "left")
 
@@ -62,6 +62,8 @@ def cmd_dof(args) -> int:
         result = audit(library.model(name, side, args.params))
         print("\n".join(result.lines()))
         print()
+        if result.assembly_error:
+            raise AssemblyError(result.assembly_error)
         ok &= result.consistent
     return 0 if ok else 1
 

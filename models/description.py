@@ -42,6 +42,12 @@ class ModelDescription:
     gravity: Vector3 = (0.0, -9.81, 0.0)
     assembly_tolerance: float = 1e-10
     metadata: dict = field(default_factory=dict)
+    source: str = field(default="", compare=False)  # file it was read from, for messages
+
+    @property
+    def label(self) -> str:
+        """The model's name with the file it came from, for messages."""
+        return f"{self.name} ({self.source})" if self.source else self.name
 
     # -- look-ups -------------------------------------------------------
     def body(self, name: str) -> Body:
@@ -130,6 +136,7 @@ def from_dict(d: dict, source: str = "<description>") -> ModelDescription:
         gravity=as_vector3(d.get("gravity", (0.0, -9.81, 0.0))),
         assembly_tolerance=float(d.get("assembly_tolerance", 1e-10)),
         metadata=dict(d.get("metadata", {})),
+        source=source if source != "<description>" else "",
     )
     check_references(desc, source)
     return desc

@@ -42,7 +42,7 @@ class Assembler:
         self.plant = plant
         unknown = [n for n in prescribed if n not in plant.index]
         if unknown:
-            raise AssemblyError(f"{plant.description.name}: unknown coordinate(s) {unknown}")
+            raise AssemblyError(f"{plant.description.label}: unknown coordinate(s) {unknown}")
         self.prescribed = np.array([plant.index[n] for n in prescribed], dtype=int)
         fixed = set(self.prescribed) | set(plant.locked)
         self.free = np.array([i for i in range(plant.n) if i not in fixed], dtype=int)
@@ -105,7 +105,7 @@ class Assembler:
             history.append(float(np.abs(r).max()))
         report = self._report(q, it, history)
         if not report.converged and raise_on_failure:
-            raise AssemblyError(f"{self.plant.description.name}: cannot assemble: constraint {report.worst_row} "
+            raise AssemblyError(f"{self.plant.description.label}: cannot assemble: constraint {report.worst_row} "
                                 f"has residual {report.residual:.3g} after {it} iterations "
                                 f"(tolerance {self.tolerance:.0e})")
         return q, report

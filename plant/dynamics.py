@@ -49,7 +49,7 @@ def check_ranges(plant: Plant, times: np.ndarray, q: np.ndarray, what: str) -> N
         out = np.flatnonzero((q[:, i] < lo - 1e-9) | (q[:, i] > hi + 1e-9))
         if out.size:
             k = int(out[0])
-            raise ArmrobotError(f"{plant.description.name}: {what}: coordinate {c.name!r} = "
+            raise ArmrobotError(f"{plant.description.label}: {what}: coordinate {c.name!r} = "
                                 f"{np.degrees(q[k, i]) if c.kind == 'rotation' else q[k, i]:.4g}"
                                 f"{' deg' if c.kind == 'rotation' else ' m'} at sample {k} (t = {times[k]:g} s) "
                                 f"is outside its range [{np.degrees(lo) if c.kind == 'rotation' else lo:.4g}, "
@@ -69,7 +69,7 @@ def inverse_dynamics(plant: Plant, q: np.ndarray, v: np.ndarray, a: np.ndarray, 
     x, *_ = np.linalg.lstsq(A, rhs, rcond=None)
     scale = max(1.0, float(np.abs(rhs).max()))
     if np.abs(A @ x - rhs).max() > 1e-8 * scale:
-        raise ArmrobotError(f"{plant.description.name}: loads at {at} cannot produce this motion "
+        raise ArmrobotError(f"{plant.description.label}: loads at {at} cannot produce this motion "
                             f"(prescribe as many independent coordinates as the model has DOF)")
     return x[: len(at)]
 
@@ -143,8 +143,8 @@ def _solver_settings(end_time: float, steps: int) -> exu.SimulationSettings:
     ti.newton.useModifiedNewton = True
     ti.newton.modifiedNewtonJacUpdatePerStep = True  # measured faster than reusing across steps
     ti.verboseMode = 0
-    s.displayComputationTime = False
-    s.displayStatistics = False
+    s.show.computationTime = False
+    s.show.statistics = False
     s.solution.file.write = False
     s.solution.sensors.writePeriod = end_time / steps
     return s
@@ -176,7 +176,7 @@ def forward_dynamics(plant: Plant, times: np.ndarray, loads: dict[str, np.ndarra
     except exu.SolverError:
         Q, _ = plant.recorded_motion()
         at = float(Q[-1, 0]) + t0 if Q.size else t0
-        raise ArmrobotError(f"{plant.description.name}: forward dynamics failed at t = {at:.4g} s: Newton did not "
+        raise ArmrobotError(f"{plant.description.label}: forward dynamics failed at t = {at:.4g} s: Newton did not "
                             "converge (has the linkage reached a dead centre or left its coordinate ranges?)") from None
     finally:
         plant.set_load_functions(None)

@@ -23,7 +23,7 @@ def _prescribed_actuators(plant: Plant, coordinates: list[str]) -> list[str]:
     by_coordinate = {a.coordinate: a.name for a in plant.description.actuators}
     missing = [c for c in coordinates if c not in by_coordinate]
     if missing:
-        raise ArmrobotError(f"{plant.description.name}: no actuator on prescribed coordinate(s) {missing}")
+        raise ArmrobotError(f"{plant.description.label}: no actuator on prescribed coordinate(s) {missing}")
     return [by_coordinate[c] for c in coordinates]
 
 

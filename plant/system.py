@@ -85,7 +85,7 @@ class Plant:
             ready = [j for j in pending if j.parent in placed]
             if not ready:
                 names = ", ".join(j.name for j in pending)
-                raise DescriptionError(f"{self.description.name}: joints not connected to ground: {names}")
+                raise DescriptionError(f"{self.description.label}: joints not connected to ground: {names}")
             for j in ready:
                 order.append(j)
                 placed.add(j.child)
@@ -208,7 +208,7 @@ class Plant:
         """Constant actuator loads (N·m or N) by actuator name; unnamed actuators get zero."""
         unknown = set(loads) - set(self.loads)
         if unknown:
-            raise DescriptionError(f"{self.description.name}: unknown actuator(s) {sorted(unknown)}")
+            raise DescriptionError(f"{self.description.label}: unknown actuator(s) {sorted(unknown)}")
         for name, load in self.loads.items():
             self.mbs.SetLoadParameter(load, "load", float(loads.get(name, 0.0)))
 

@@ -1,0 +1,136 @@
+"""The command line: reports, files, and one-line errors with exit status 2."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from armrobot.cli import main
+from armrobot.data import csvfile
+from armrobot.data.reach import kinarm_reach
+from armrobot.models import model
+
+
+def _reach_csv(path, side="right", drop=(), nan_at=None):
+    reach = kinarm_reach(side=side)
+    cols = {k: v for k, v in reach.items() if not any(k.endswith(d) for d in drop)}
+    if nan_at is not None:
+        cols[f"{'Right' if side == 'right' else 'Left'}_L2Ang"] = cols[f"{'Right' if side == 'right' else 'Left'}_L2Ang"].copy()
+        cols[f"{'Right' if side == 'right' else 'Left'}_L2Ang"][nan_at] = np.nan
+    csvfile.write(path, cols)
+    return reach
+
+
+def _one_line_error(capsys, argv) -> str:
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("armrobot: error: ") and "\n" not in err
+    return err
+
+
+def test_dof_report(capsys):
+    assert main(["dof", "kinarm-exo"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert "Grübler DOF: 2" in out and "numerical DOF: 2" in out and "redundant constraints: 0" in out
+    assert "rule violations: 0" in out and "joints: 13 (cylindrical 5, free 1, revolute 7)" in out
+
+
+def test_dof_exit_status_when_counts_disagree(tmp_path, capsys):
+    d = model("kinarm-exo-4link").to_dict()
+    d["intended_dof"] = 3
+    path = tmp_path / "wrong.json"
+    path.write_text(json.dumps(d))
+    assert main(["dof", str(path)]) == 1
+    assert "audit: INCONSISTENT" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_inverse_then_forward_through_files(tmp_path, capsys, side):
+    trial = tmp_path / "reach.csv"
+    reach = _reach_csv(trial, side, drop=("Vel", "Acc"))
+    torques, angles = tmp_path / "torques.csv", tmp_path / "angles.csv"
+    assert main(["inverse", "--model", "kinarm-exo-4link", "--side", side, "--trial", str(trial),
+                 "--out", str(torques)]) == 0
+    t = csvfile.read(torques)
+    assert list(t.channels) == ["motor1_torque", "motor2_torque", "shoulder_torque", "elbow_torque"]
+    np.testing.assert_allclose(t.get("shoulder_torque"), t.get("motor1_torque") - t.get("motor2_torque")
+                               if side == "right" else -(t.get("motor1_torque") - t.get("motor2_torque")), atol=1e-12)
+    assert main(["forward", "--model", "kinarm-exo-4link", "--side", side, "--torques", str(torques),
+                 "--trial", str(trial), "--out", str(angles)]) == 0
+    a = csvfile.read(angles)
+    pre = "Right" if side == "right" else "Left"
+    assert list(a.channels) == [f"{pre}_L1Ang", f"{pre}_L2Ang", "shoulder_angle", "elbow_angle"]
+    for k in ("L1Ang", "L2Ang"):
+        err = np.degrees(np.sqrt(np.mean((a.get(f"{pre}_{k}") - reach[f"{pre}_{k}"]) ** 2)))
+        assert err <= 1e-3
+
+
+def test_forward_from_the_neutral_pose_at_rest(tmp_path):
+    torques = tmp_path / "zero.csv"
+    csvfile.write(torques, {"time": np.linspace(0, 0.2, 21), "motor1_torque": np.zeros(21),
+                            "motor2_torque": np.zeros(21)})
+    out = tmp_path / "a.csv"
+    assert main(["forward", "--model", "kinarm-exo", "--torques", str(torques), "--out", str(out)]) == 0
+    a = csvfile.read(out)
+    np.testing.assert_allclose(a.get("elbow_angle"), np.pi / 2, atol=1e-9)  # no torque, no friction, at rest: stays
+
+
+def test_existing_output_is_not_overwritten(tmp_path, capsys):
+    trial = tmp_path / "reach.csv"
+    _reach_csv(trial)
+    out = tmp_path / "out.csv"
+    out.write_text("precious\n")
+    err = _one_line_error(capsys, ["inverse", "--model", "kinarm-exo-4link", "--trial", str(trial), "--out", str(out)])
+    assert "exists; use --force" in err and out.read_text() == "precious\n"
+
+
+def test_missing_channel(tmp_path, capsys):
+    trial = tmp_path / "no_l2.csv"
+    _reach_csv(trial, drop=("L2Ang",))
+    err = _one_line_error(capsys, ["inverse", "--model", "kinarm-exo", "--trial", str(trial), "--out", str(tmp_path / "o.csv")])
+    assert str(trial) in err and "missing channel 'Right_L2Ang'" in err
+
+
+def test_nan_sample(tmp_path, capsys):
+    trial = tmp_path / "nan.csv"
+    _reach_csv(trial, nan_at=417)
+    err = _one_line_error(capsys, ["inverse", "--model", "kinarm-exo", "--trial", str(trial), "--out", str(tmp_path / "o.csv")])
+    assert str(trial) in err and "'Right_L2Ang' sample 417" in err
+
+
+def test_malformed_description_file(tmp_path, capsys):
+    d = model("kinarm-exo").to_dict()
+    d["joints"][3]["type"] = "hinge"
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(d))
+    err = _one_line_error(capsys, ["dof", str(path)])
+    assert f"{path}: field joints[3].type" in err
+
+
+def test_non_assembling_geometry(tmp_path, capsys):
+    d = model("kinarm-exo-4link").to_dict()
+    d["constraints"][0]["frame_a"]["position"][0] += 0.2
+    path = tmp_path / "long_coupler.json"
+    path.write_text(json.dumps(d))
+    err = _one_line_error(capsys, ["dof", str(path)])
+    assert str(path) in err and "constraint parallelogram." in err
+    trial = tmp_path / "reach.csv"
+    _reach_csv(trial)
+    err = _one_line_error(capsys, ["inverse", "--model", str(path), "--trial", str(trial), "--out", str(tmp_path / "o.csv")])
+    assert "cannot assemble: constraint parallelogram." in err
+
+
+def test_unknown_model_and_parameter(tmp_path, capsys):
+    assert "unknown model 'kinarm-x'" in _one_line_error(capsys, ["dof", "kinarm-x"])
+    params = tmp_path / "p.json"
+    params.write_text(json.dumps({"L1_M": 1.0, "WRIST_I": 2.0}))
+    assert "unknown parameter(s) ['WRIST_I']" in _one_line_error(capsys, ["dof", "kinarm-exo-4link", "--params", str(params)])
+
+
+def test_non_monotonic_time(tmp_path, capsys):
+    trial = tmp_path / "t.csv"
+    trial.write_text("time,Right_L1Ang,Right_L2Ang\n0,0,1.57\n0.002,0,1.57\n0.001,0,1.57\n")
+    err = _one_line_error(capsys, ["inverse", "--model", "kinarm-exo", "--trial", str(trial), "--out", str(tmp_path / "o.csv")])
+    assert "not strictly increasing at sample 2" in err
