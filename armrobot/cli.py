@@ -32,15 +32,13 @@ def _plant(desc):
 
 def _angles(trial, convention: str):
     """(angles, rates, accelerations) keyed by output name, in Kinarm's convention (rad)."""
-    from armrobot.data.conventions import study_to_kinarm_angles
+    from armrobot.data.conventions import angles_to_kinarm
 
     def pair(kind: str, required: bool):
         if not required and not (trial.has(f"L1{kind}") and trial.has(f"L2{kind}")):
             return None
-        a, b = trial.side_channel(f"L1{kind}"), trial.side_channel(f"L2{kind}")
-        if convention == "study":
-            a, b = study_to_kinarm_angles(a, b)
-        return {"L1Ang": a, "L2Ang": b}
+        return angles_to_kinarm({"L1Ang": trial.side_channel(f"L1{kind}"),
+                                 "L2Ang": trial.side_channel(f"L2{kind}")}, convention)
 
     angles = pair("Ang", True)
     rates, accelerations = pair("Vel", False), pair("Acc", False)
@@ -70,6 +68,7 @@ def cmd_dof(args) -> int:
 
 def cmd_inverse(args) -> int:
     from armrobot.data import csvfile
+    from armrobot.data.conventions import torques_from_kinarm
     from armrobot.plant.replay import motor_torques
 
     desc = _model(args)
@@ -77,8 +76,9 @@ def cmd_inverse(args) -> int:
     angles, rates, accelerations = _angles(trial, args.convention)
     _, torques = motor_torques(_plant(desc), trial.time, angles, rates if accelerations else None,
                                accelerations if rates else None, args.cutoff)
+    recorded = torques_from_kinarm({a.name: torques[a.name] for a in desc.actuators}, args.convention)
     columns = {"time": trial.time}
-    columns.update({f"{a.name}_torque": torques[a.name] for a in desc.actuators})
+    columns.update({f"{name}_torque": value for name, value in recorded.items()})
     columns.update({k: v for k, v in torques.items() if k.endswith("_torque")})
     csvfile.write(args.out, columns, args.force)
     print(f"wrote {args.out}: {trial.time.size} samples, columns {', '.join(columns)}")
@@ -87,13 +87,14 @@ def cmd_inverse(args) -> int:
 
 def cmd_forward(args) -> int:
     from armrobot.data import csvfile
+    from armrobot.data.conventions import angles_from_kinarm, torques_to_kinarm
     from armrobot.data.trial import channel
     from armrobot.plant.replay import initial_state, motion_from_torques, trial_start
 
     desc = _model(args)
     plant = _plant(desc)
     table = csvfile.read(args.torques, args.side)
-    torques = {a.name: table.get(f"{a.name}_torque") for a in desc.actuators}
+    torques = torques_to_kinarm({a.name: table.get(f"{a.name}_torque") for a in desc.actuators}, args.convention)
     if args.trial:
         trial = csvfile.read(args.trial, args.side)
         angles, rates, _ = _angles(trial, args.convention)
@@ -101,8 +102,9 @@ def cmd_forward(args) -> int:
     else:
         start = initial_state(plant)
     _, outputs = motion_from_torques(plant, table.time, torques, start)
-    columns = {"time": table.time, channel(args.side, "L1Ang"): outputs["L1Ang"],
-               channel(args.side, "L2Ang"): outputs["L2Ang"],
+    recorded = angles_from_kinarm({k: outputs[k] for k in ("L1Ang", "L2Ang")}, args.convention)
+    columns = {"time": table.time, channel(args.side, "L1Ang"): recorded["L1Ang"],
+               channel(args.side, "L2Ang"): recorded["L2Ang"],
                "shoulder_angle": outputs["shoulder_angle"], "elbow_angle": outputs["elbow_angle"]}
     csvfile.write(args.out, columns, args.force)
     print(f"wrote {args.out}: {table.time.size} samples")
@@ -176,7 +178,7 @@ def parser() -> argparse.ArgumentParser:
         s.add_argument("--cutoff", type=float, default=20.0,
                        help="smoothing-spline half-gain cut-off (Hz) for differentiating angles (default 20)")
         s.add_argument("--convention", choices=("kinarm", "study"), default="kinarm",
-                       help="angle channels in Kinarm's convention or as the study's Eq. 3 motor angles")
+                       help="motor angle and torque columns in Kinarm's convention or the study's Eq. 3-4")
 
     s = sub.add_parser("dof", help="DOF audit: Grübler, numerical DOF, redundant constraints, rule violations")
     model_args(s, positional=True)
@@ -207,17 +209,13 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--tolerance", type=float, default=1e-3, help="RMSE (deg) above which the exit status is 1")
     s.set_defaults(func=cmd_roundtrip)
 
-    s = sub.add_parser("draw", help="labelled top view of a model's linkage (PNG)")
-    model_args(s, positional=True)
-    s.add_argument("--out", required=True, type=Path)
-    s.add_argument("--force", action="store_true")
-    s.set_defaults(func=cmd_draw)
-
-    s = sub.add_parser("describe", help="write a model's description as JSON")
-    model_args(s, positional=True)
-    s.add_argument("--out", required=True, type=Path)
-    s.add_argument("--force", action="store_true")
-    s.set_defaults(func=cmd_describe)
+    for name, help_text, func in (("draw", "labelled top view of a model's linkage (PNG)", cmd_draw),
+                                  ("describe", "write a model's description as JSON", cmd_describe)):
+        s = sub.add_parser(name, help=help_text)
+        model_args(s, positional=True)
+        s.add_argument("--out", required=True, type=Path)
+        s.add_argument("--force", action="store_true", help="overwrite --out")
+        s.set_defaults(func=func)
     return p
 
 

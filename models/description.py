@@ -192,18 +192,24 @@ def check_references(desc: ModelDescription, source: str = "<description>") -> N
             fail("independent_coordinates", f"unknown coordinate {n!r}")
 
 
-def load(path: str | Path) -> ModelDescription:
-    """Read and validate a description file (JSON)."""
+def read_json_object(path: str | Path) -> dict:
+    """The JSON object in file `path`; unreadable files and other JSON values raise a DescriptionError."""
     path = Path(path)
     try:
         d = json.loads(path.read_text())
     except OSError as e:
         raise DescriptionError(f"{path}: cannot read: {e.strerror}") from None
-    except json.JSONDecodeError as e:
-        raise DescriptionError(f"{path}: not valid JSON (line {e.lineno}, column {e.colno}): {e.msg}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        where = f" (line {e.lineno}, column {e.colno}): {e.msg}" if isinstance(e, json.JSONDecodeError) else ""
+        raise DescriptionError(f"{path}: not valid JSON{where}") from None
     if not isinstance(d, dict):
         raise DescriptionError(f"{path}: field (top level): expected a JSON object")
-    return from_dict(d, str(path))
+    return d
+
+
+def load(path: str | Path) -> ModelDescription:
+    """Read and validate a description file (JSON)."""
+    return from_dict(read_json_object(path), str(path))
 
 
 def save(desc: ModelDescription, path: str | Path, force: bool = False) -> None:

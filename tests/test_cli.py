@@ -134,3 +134,26 @@ def test_non_monotonic_time(tmp_path, capsys):
     trial.write_text("time,Right_L1Ang,Right_L2Ang\n0,0,1.57\n0.002,0,1.57\n0.001,0,1.57\n")
     err = _one_line_error(capsys, ["inverse", "--model", "kinarm-exo", "--trial", str(trial), "--out", str(tmp_path / "o.csv")])
     assert "not strictly increasing at sample 2" in err
+
+
+def test_study_convention_round_trip(tmp_path):
+    from armrobot.data.conventions import kinarm_to_study_angles, kinarm_to_study_torques
+
+    reach = kinarm_reach()
+    m1, m2 = kinarm_to_study_angles(reach["Right_L1Ang"], reach["Right_L2Ang"])
+    study, kinarm = tmp_path / "study.csv", tmp_path / "kinarm.csv"
+    csvfile.write(study, {"time": reach["time"], "Right_L1Ang": m1, "Right_L2Ang": m2})
+    csvfile.write(kinarm, {k: reach[k] for k in ("time", "Right_L1Ang", "Right_L2Ang")})
+    outs = {}
+    for name, path, conv in (("study", study, "study"), ("kinarm", kinarm, "kinarm")):
+        outs[name] = tmp_path / f"{name}_tau.csv"
+        assert main(["inverse", "--model", "kinarm-exo-4link", "--trial", str(path), "--out", str(outs[name]),
+                     "--convention", conv]) == 0
+    s, k = csvfile.read(outs["study"]), csvfile.read(outs["kinarm"])
+    tau1, tau2 = kinarm_to_study_torques(k.get("motor1_torque"), k.get("motor2_torque"))
+    np.testing.assert_allclose(s.get("motor1_torque"), tau1, atol=1e-9)
+    np.testing.assert_allclose(s.get("shoulder_torque"), k.get("shoulder_torque"), atol=1e-9)
+    out = tmp_path / "angles.csv"
+    assert main(["forward", "--model", "kinarm-exo-4link", "--torques", str(outs["study"]), "--trial", str(study),
+                 "--convention", "study", "--out", str(out)]) == 0
+    assert np.degrees(np.abs(csvfile.read(out).get("Right_L1Ang") - m1).max()) < 1e-3

@@ -9,6 +9,8 @@ from pathlib import Path
 
 from armrobot.errors import DescriptionError
 
+from ..description import read_json_object
+
 
 def bundled(filename: str) -> dict:
     """A parameter set shipped in this package (with its `_comment` fields)."""
@@ -22,17 +24,7 @@ def read(source: str | Path | dict, required: tuple[str, ...], defaults: dict | 
     parameters are errors that name the parameter and the source.
     """
     where = "<parameters>" if isinstance(source, dict) else str(source)
-    if isinstance(source, dict):
-        raw = dict(source)
-    else:
-        try:
-            raw = json.loads(Path(source).read_text())
-        except OSError as e:
-            raise DescriptionError(f"{where}: cannot read: {e.strerror}") from None
-        except json.JSONDecodeError as e:
-            raise DescriptionError(f"{where}: not valid JSON (line {e.lineno}): {e.msg}") from None
-        if not isinstance(raw, dict):
-            raise DescriptionError(f"{where}: expected a JSON object of parameters")
+    raw = dict(source) if isinstance(source, dict) else read_json_object(source)
     values = dict(defaults or {})
     values.update({k: v for k, v in raw.items() if not k.startswith("_")})
     unknown = sorted(set(values) - set(required))
