@@ -19,7 +19,7 @@ import jsonschema
 from armrobot.errors import DescriptionError, OutputExistsError
 
 from .constraints import LoopConstraint
-from .forces import Actuator
+from .forces import Actuator, PassiveMoment
 from .interfaces import GROUND, Vector3, as_vector3
 from .joints import JOINT_TYPES, Coordinate, Joint
 from .parts import Body
@@ -37,6 +37,7 @@ class ModelDescription:
     joints: tuple[Joint, ...]
     constraints: tuple[LoopConstraint, ...] = ()
     actuators: tuple[Actuator, ...] = ()
+    passive_moments: tuple[PassiveMoment, ...] = ()
     outputs: tuple[Output, ...] = ()
     independent_coordinates: tuple[str, ...] = ()
     gravity: Vector3 = (0.0, -9.81, 0.0)
@@ -98,7 +99,9 @@ class ModelDescription:
             "independent_coordinates": list(self.independent_coordinates), "metadata": self.metadata,
             "bodies": [b.to_dict() for b in self.bodies], "joints": [j.to_dict() for j in self.joints],
             "constraints": [c.to_dict() for c in self.constraints],
-            "actuators": [a.to_dict() for a in self.actuators], "outputs": [o.to_dict() for o in self.outputs],
+            "actuators": [a.to_dict() for a in self.actuators],
+            "passive_moments": [m.to_dict() for m in self.passive_moments],
+            "outputs": [o.to_dict() for o in self.outputs],
         }
 
 
@@ -131,6 +134,7 @@ def from_dict(d: dict, source: str = "<description>") -> ModelDescription:
         joints=tuple(Joint.from_dict(j) for j in d["joints"]),
         constraints=tuple(LoopConstraint.from_dict(c) for c in d.get("constraints", [])),
         actuators=tuple(Actuator.from_dict(a) for a in d.get("actuators", [])),
+        passive_moments=tuple(PassiveMoment.from_dict(m) for m in d.get("passive_moments", [])),
         outputs=tuple(Output.from_dict(o) for o in d.get("outputs", [])),
         independent_coordinates=tuple(d.get("independent_coordinates", [])),
         gravity=as_vector3(d.get("gravity", (0.0, -9.81, 0.0))),
@@ -152,6 +156,7 @@ def check_references(desc: ModelDescription, source: str = "<description>") -> N
                         ("constraints", [c.name for c in desc.constraints]),
                         ("coordinates", [c.name for c in desc.coordinates]),
                         ("actuators", [a.name for a in desc.actuators]),
+                        ("passive_moments", [m.name for m in desc.passive_moments]),
                         ("outputs", [o.name for o in desc.outputs])):
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
@@ -175,6 +180,9 @@ def check_references(desc: ModelDescription, source: str = "<description>") -> N
     for i, a in enumerate(desc.actuators):
         if a.coordinate not in coords:
             fail(f"actuators[{i}].coordinate", f"unknown coordinate {a.coordinate!r}")
+    for i, m in enumerate(desc.passive_moments):
+        if m.coordinate not in coords:
+            fail(f"passive_moments[{i}].coordinate", f"unknown coordinate {m.coordinate!r}")
     outputs = {o.name for o in desc.outputs}
     for i, a in enumerate(desc.actuators):
         if a.conjugate_output and a.conjugate_output not in outputs:

@@ -35,3 +35,43 @@ class Actuator:
         """Build an actuator from its (schema-validated) JSON form."""
         return Actuator(d["name"], d["coordinate"], float(d.get("rotor_inertia", 0.0)),
                         d.get("channel"), d.get("conjugate_output"))
+
+
+@dataclass(frozen=True)
+class PassiveMoment:
+    """A passive joint moment (N·m) on one rotational coordinate: exponential stiffness
+    near the range ends plus linear damping, the double-exponential form used for
+    passive joint moments (e.g. Riener & Edrich 1999, J Biomech 32:539):
+
+        M(q, q') = k_low·exp(-rate·(q - q_low)) - k_high·exp(-rate·(q_high - q)) - damping·q'
+
+    k_low, k_high in N·m, rate in 1/rad, q_low, q_high in rad, damping in N·m·s/rad.
+    """
+
+    name: str
+    coordinate: str
+    q_low: float
+    q_high: float
+    k_low: float = 1.0
+    k_high: float = 1.0
+    rate: float = 10.0
+    damping: float = 0.0
+
+    def moment(self, q: float, qd: float) -> float:
+        """The moment (N·m) at angle `q` (rad) and rate `qd` (rad/s)."""
+        import math
+
+        return (self.k_low * math.exp(-self.rate * (q - self.q_low))
+                - self.k_high * math.exp(-self.rate * (self.q_high - q)) - self.damping * qd)
+
+    def to_dict(self) -> dict:
+        """JSON form of the passive moment."""
+        return {"name": self.name, "coordinate": self.coordinate, "q_low": self.q_low, "q_high": self.q_high,
+                "k_low": self.k_low, "k_high": self.k_high, "rate": self.rate, "damping": self.damping}
+
+    @staticmethod
+    def from_dict(d: dict) -> "PassiveMoment":
+        """Build a passive moment from its (schema-validated) JSON form."""
+        return PassiveMoment(d["name"], d["coordinate"], float(d["q_low"]), float(d["q_high"]),
+                             float(d.get("k_low", 1.0)), float(d.get("k_high", 1.0)), float(d.get("rate", 10.0)),
+                             float(d.get("damping", 0.0)))

@@ -10,29 +10,51 @@ from armrobot.errors import DescriptionError
 from . import description
 from .description import ModelDescription
 from .mirror import mirror
+from .arms import mobl_arms
+from .arms.anthropometry import Subject
+from .combine import couple
 from .robots import kinarm_exo, kinarm_exo_4link
+from .robots.params import bundled
 
-BUILDERS: dict[str, Callable[..., ModelDescription]] = {
-    kinarm_exo.NAME: kinarm_exo.build,
-    kinarm_exo_4link.NAME: kinarm_exo_4link.build,
-}
+ROBOTS = {m.NAME: m for m in (kinarm_exo, kinarm_exo_4link)}
+COUPLED = "+arm"
 SIDES = ("right", "left")
 
 
-def names() -> list[str]:
-    """Names of the bundled models."""
-    return sorted(BUILDERS)
+def names(robots_only: bool = False) -> list[str]:
+    """Names of the bundled models: the robots and, unless `robots_only`, each robot with the arm."""
+    return sorted(ROBOTS) + ([] if robots_only else sorted(n + COUPLED for n in ROBOTS))
 
 
-def model(name: str, side: str = "right", parameters: str | Path | dict | None = None) -> ModelDescription:
+def coupled(robot: str, side: str = "right", parameters: str | Path | dict | None = None,
+            subject: Subject | None = None, passive_moments: bool = False) -> ModelDescription:
+    """Robot `robot` fitted to `subject`'s upper-arm and hand-rest lengths and coupled to the subject's arm."""
+    module = ROBOTS[robot]
+    arm = mobl_arms.build(subject, passive_moments)
+    lengths = arm.metadata["subject"]["lengths"]
+    base = parameters if isinstance(parameters, dict) else (
+        bundled(module.DEFAULT_PARAMETERS) if parameters is None else description.read_json_object(parameters))
+    robot_desc = module.build(module.fit(base, lengths["upper_arm"], lengths["forearm"] + lengths["hand"]))
+    if side != robot_desc.side:
+        robot_desc, arm = mirror(robot_desc), mirror(arm)
+    return couple(robot_desc, arm)[0]
+
+
+def model(name: str, side: str = "right", parameters: str | Path | dict | None = None,
+          subject: Subject | None = None, passive_moments: bool = False) -> ModelDescription:
     """A bundled model by `name` (or a description JSON file by path) for `side`.
 
-    `parameters` (file or dict) replaces the bundled parameter set of a builder.
+    `parameters` (file or dict) replaces the bundled parameter set of a robot;
+    `subject` and `passive_moments` shape the arm of a ``…+arm`` model.
     """
     if side not in SIDES:
         raise DescriptionError(f"side must be one of {SIDES}, got {side!r}")
-    if name in BUILDERS:
-        desc = BUILDERS[name](parameters)
+    if name.endswith(COUPLED) and name[: -len(COUPLED)] in ROBOTS:
+        return coupled(name[: -len(COUPLED)], side, parameters, subject, passive_moments)
+    if name == mobl_arms.NAME:
+        desc = mobl_arms.build(subject, passive_moments)
+    elif name in ROBOTS:
+        desc = ROBOTS[name].build(parameters)
     elif Path(name).suffix == ".json":
         if parameters is not None:
             raise DescriptionError(f"{name}: a description file takes no parameter set")

@@ -105,9 +105,8 @@ def rule_violations(desc: ModelDescription) -> list[str]:
                 used.setdefault(n, f"measured by output {o.name!r}")
     for j in desc.joints:
         for coord in j.coordinates:
-            if coord.name in used and coord.locked:
-                out.append(f"rule 4 (no constraint where actuated / prescribed / measured): coordinate "
-                           f"{coord.name!r} is {used[coord.name]} but locked")
+            if coord.locked and coord.name in desc.independent_coordinates:
+                out.append(f"rule 5 (prescribe DOF coordinates): coordinate {coord.name!r} is prescribed but locked")
         special = [c.name for c in j.coordinates if c.name in used]
         if not special:
             continue

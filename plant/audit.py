@@ -86,10 +86,10 @@ def audit(desc: ModelDescription) -> DofAudit:
         assembler = Assembler(plant, desc.independent_coordinates)
         q, report = assembler.positions(plant.default_coordinates()[assembler.prescribed])
     except AssemblyError as e:
-        return DofAudit(desc, count, plant.n, len(plant.rows), None, None, violations, None, str(e))
+        return DofAudit(desc, count, len(desc.coordinates), len(plant.rows), None, None, violations, None, str(e))
     rank = constraint_rank(plant.constraint_jacobian(q))
     redundant = len(plant.rows) - rank
     if redundant:
         violations.append(f"rule 6 (no redundant constraints): {redundant} redundant constraint row(s); "
                           "free an out-of-plane motion (e.g. revolute -> cylindrical) instead of loosening tolerances")
-    return DofAudit(desc, count, plant.n, len(plant.rows), plant.n - rank, redundant, violations, report)
+    return DofAudit(desc, count, len(desc.coordinates), len(plant.rows), plant.n - rank, redundant, violations, report)

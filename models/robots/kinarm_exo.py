@@ -15,6 +15,10 @@ angle = L2Ang), the same convention as the 4-link model:
   forearm's rear extension; F1 is pinned to U1 at the elbow and carries the
   hand rest at `forearm_length`.
 
+On the forearm side the couplers hang from the distal member of each loop
+(F2 from F1, F4 from F3, F5 from F6) and close on the proximal one, so the
+forearm F1, which carries the hand rest and will take the weld to a subject's
+hand, carries no loop constraint of its own.
 Each coupler sits on a cylindrical joint (its pin lets it slide along the
 vertical axis): the loop's point constraint then fixes that slide, which removes
 the out-of-plane redundancy of a 3-D parallelogram. The crank angles place
@@ -44,6 +48,11 @@ GEOMETRY = ("upper_arm_length", "forearm_length", "elbow_crank_length", "elbow_c
             "crank_d_length", "MOTOR1_I", "MOTOR2_I")
 PARAMETERS = GEOMETRY + tuple(f"{n}_{k}" for n in LINKS for k in ("M", "I"))
 DEFAULT_PARAMETERS = "kinarm_exo_params.json"
+
+
+def fit(parameters: dict, upper_arm: float, hand_rest: float) -> dict:
+    """The parameter set with its lengths set to a subject's: shoulder–elbow and elbow–hand-rest (m)."""
+    return {**parameters, "upper_arm_length": upper_arm, "forearm_length": hand_rest}
 
 
 def build(parameters: str | Path | dict | None = None) -> ModelDescription:
@@ -83,8 +92,8 @@ def build(parameters: str | Path | dict | None = None) -> ModelDescription:
     U1 = body("U1", {"crank_b": crank_b, "elbow": (l1, 0.0)})
     F7 = body("F7", {"crank_c": crank_c})
     F6 = body("F6", {"crank_c": crank_c, "crank_d": crank_d})
-    F5 = body("F5", {"tip": (g_c, 0.0)})
-    F4 = body("F4", {"tip": (g_d, 0.0)})
+    F5 = body("F5", {"tip": (g_c, 0.0)})   # from F6's crank back to F7's
+    F4 = body("F4", {"tip": (g_d, 0.0)})   # from F3's crank back to F6's
     F3 = body("F3", {"crank_d": crank_d, "elbow_crank": elbow_crank})
     F2 = body("F2", {"tip": (l1, 0.0)})
     F1 = body("F1", {"rear": elbow_crank, "hand_rest": (p["forearm_length"], 0.0)})
@@ -100,17 +109,17 @@ def build(parameters: str | Path | dict | None = None) -> ModelDescription:
         pin("motor2", base, "motor2", F7, None, "motor2", th_f, (10, 170)),
         pin("idler_f", base, "idler_f", F6, None, "idler_f", th_f),
         pin("elbow_crank", base, "shoulder", F3, None, "elbow_crank", th_f),
-        pin("coupler_c", F7, "crank_c", F5, None, "coupler_c", beta_c - th_f, slide="coupler_c_slide"),
-        pin("coupler_d", F6, "crank_d", F4, None, "coupler_d", beta_d - th_f, slide="coupler_d_slide"),
-        pin("coupler_e", F3, "elbow_crank", F2, None, "coupler_e", th_u - th_f, slide="coupler_e_slide"),
+        pin("coupler_c", F6, "crank_c", F5, None, "coupler_c", beta_c + math.pi - th_f, slide="coupler_c_slide"),
+        pin("coupler_d", F3, "crank_d", F4, None, "coupler_d", beta_d + math.pi - th_f, slide="coupler_d_slide"),
+        pin("coupler_e", F1, "rear", F2, None, "coupler_e", th_u + math.pi - th_f, slide="coupler_e_slide"),
         pin("elbow", U1, "elbow", F1, None, "elbow", th_f - th_u, (0, 155)),
     )
     constraints = (
         LoopConstraint("loop_a", "point", "U4", "U3", U4.frames["tip"], U3.frames["crank_a"]),
         LoopConstraint("loop_b", "point", "U2", "U1", U2.frames["tip"], U1.frames["crank_b"]),
-        LoopConstraint("loop_c", "point", "F5", "F6", F5.frames["tip"], F6.frames["crank_c"]),
-        LoopConstraint("loop_d", "point", "F4", "F3", F4.frames["tip"], F3.frames["crank_d"]),
-        LoopConstraint("loop_e", "point", "F2", "F1", F2.frames["tip"], F1.frames["rear"]),
+        LoopConstraint("loop_c", "point", "F5", "F7", F5.frames["tip"], F7.frames["crank_c"]),
+        LoopConstraint("loop_d", "point", "F4", "F6", F4.frames["tip"], F6.frames["crank_d"]),
+        LoopConstraint("loop_e", "point", "F2", "F3", F2.frames["tip"], F3.frames["elbow_crank"]),
     )
     desc = ModelDescription(
         name=NAME, side="right", intended_dof=2,

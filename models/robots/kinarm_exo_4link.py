@@ -10,8 +10,10 @@ of mass; MOTORn_I is the rotor inertia after the gear.
 
 Coordinates: `shoulder` (L1's global angle = Kinarm L1Ang), `crank` (L3's
 global angle = L2Ang - L2_L5_ANGLE), `elbow` (L2 relative to L1), `coupler`
-and `coupler_slide` (L4 on L3: a cylindrical joint, so that the 3-D loop has
-no redundant constraint).
+and `coupler_slide` (L4 on L5's tip: a cylindrical joint, so that the 3-D
+loop has no redundant constraint). The loop closes with a point constraint
+between L4's proximal end (Kinarm's L4 origin) and L3's tip; the forearm L2,
+which carries the hand rest, carries no loop constraint.
 """
 
 from __future__ import annotations
@@ -50,6 +52,11 @@ def kinarm_outputs(shoulder: str, forearm: str, forearm_offset: float, elbow: st
     ) + JOINT_TORQUES
 
 
+def fit(parameters: dict, upper_arm: float, hand_rest: float) -> dict:
+    """The parameter set with its lengths set to a subject's: shoulder–elbow and elbow–hand-rest (m)."""
+    return {**parameters, "L1": upper_arm, "L2": hand_rest}
+
+
 def build(parameters: str | Path | dict | None = None) -> ModelDescription:
     """The right-side 4-link description from a Kinarm parameter set (file or dict; None: bundled)."""
     p = P.read(P.bundled(DEFAULT_PARAMETERS) if parameters is None else parameters, PARAMETERS)
@@ -68,7 +75,7 @@ def build(parameters: str | Path | dict | None = None) -> ModelDescription:
     base = Body("base", 20.0, (0.0, 0.0, 0.0), ((0.5, 0, 0), (0, 1.0, 0), (0, 0, 0.5)), {"shoulder": pivot(0, 0)})
     L1 = link("L1", *mass(1), com(1), {"elbow": (l1, 0.0)})
     L3 = link("L3", *mass(3), com(3), {"tip": (r, 0.0)})
-    L2 = link("L2", *mass(2), com(2), {"L5_tip": polar(r, -A), "hand": (p["L2"], 0.0)})
+    L2 = link("L2", *mass(2), com(2), {"L5_tip": polar(r, -A), "hand_rest": (p["L2"], 0.0)})
     L4 = link("L4", *mass(4), com(4), {"tip": (l1, 0.0)})
     neutral_shoulder, neutral_elbow = 0.0, math.pi / 2
     crank0 = neutral_shoulder + neutral_elbow - A
@@ -77,17 +84,19 @@ def build(parameters: str | Path | dict | None = None) -> ModelDescription:
         pin("shoulder", base, "shoulder", L1, None, "shoulder", neutral_shoulder, (-60, 150)),
         pin("crank", base, "shoulder", L3, None, "crank", crank0),
         pin("elbow", L1, "elbow", L2, None, "elbow", neutral_elbow, (-5, 165)),
-        pin("coupler", L3, "tip", L4, None, "coupler", neutral_shoulder - crank0, slide="coupler_slide"),
+        # L4 hangs from L5's tip and closes on L3's tip, so the forearm L2 (hand rest) carries no closure
+        pin("coupler", L2, "L5_tip", L4, "tip", "coupler", neutral_shoulder - (neutral_shoulder + neutral_elbow),
+            slide="coupler_slide"),
     )
     desc = ModelDescription(
         name=NAME, side="right", intended_dof=2, bodies=(base, L1, L3, L2, L4), joints=joints,
-        constraints=(LoopConstraint("parallelogram", "point", "L4", "L2", L4.frames["tip"], L2.frames["L5_tip"]),),
+        constraints=(LoopConstraint("parallelogram", "point", "L4", "L3", pivot(0.0, 0.0), L3.frames["tip"]),),
         actuators=(Actuator("motor1", "shoulder", p["MOTOR1_I"], "M1Tor", "L1Ang"),
                    Actuator("motor2", "crank", p["MOTOR2_I"], "M2Tor", "L2Ang")),
-        outputs=kinarm_outputs("shoulder", "crank", A, "elbow", "L2", L2.frames["hand"].position),
+        outputs=kinarm_outputs("shoulder", "crank", A, "elbow", "L2", L2.frames["hand_rest"].position),
         independent_coordinates=("shoulder", "crank"),
         metadata={"parameters": p, "source": "Kinarm 4-link exoskeleton description",
-                  "hand": "HandX/HandY: point at L2 along L2 from the elbow (no pointer offset)"},
+                  "hand": "HandX/HandY: the hand rest, at L2 along L2 from the elbow (no pointer offset)"},
     )
     check_references(desc, NAME)
     return desc

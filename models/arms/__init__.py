@@ -1,0 +1,1 @@
+"""Human arm descriptions scaled to a subject."""
