@@ -27,12 +27,14 @@ class AssemblyReport:
     worst_row: str
     tolerance: float
     history: list[float] = field(default_factory=list)
+    attempts: list[str] = field(default_factory=list)
 
     def summary(self) -> str:
         """One line for the user."""
         state = "converged" if self.converged else "did not converge"
+        tried = f"; after {len(self.attempts) - 1} retry(ies): {'; '.join(self.attempts)}" if len(self.attempts) > 1 else ""
         return (f"assembly {state} in {self.iterations} iteration(s): max residual {self.residual:.2e} "
-                f"(tolerance {self.tolerance:.0e}) at {self.worst_row}")
+                f"(tolerance {self.tolerance:.0e}) at {self.worst_row}{tried}")
 
 
 class Assembler:
@@ -48,6 +50,7 @@ class Assembler:
         self.free = np.array([i for i in range(plant.n) if i not in fixed], dtype=int)
         self.rows = np.array([k for k, r in enumerate(plant.rows) if not r.name.endswith(".locked")], dtype=int)
         self.tolerance = plant.description.assembly_tolerance
+        self.welds = [c.name for c in plant.description.constraints if c.type == "weld"]
 
     def _residual(self, q: np.ndarray) -> np.ndarray:
         return self.plant.constraint_residual(q)[self.rows]
@@ -59,29 +62,77 @@ class Assembler:
         res = float(np.abs(r).max()) if r.size else 0.0
         return AssemblyReport(res <= self.tolerance, it, res, name, self.tolerance, history)
 
-    def positions(self, values: np.ndarray, guess: np.ndarray | None = None, max_iterations: int = 50,
-                  raise_on_failure: bool = True) -> tuple[np.ndarray, AssemblyReport]:
-        """Coordinates (rad, m) with the prescribed ones at `values`, loops closed.
+    def positions(self, values: np.ndarray, guess: np.ndarray | None = None,
+                  max_iterations: int = 50) -> tuple[np.ndarray, AssemblyReport]:
+        """Coordinates (rad, m) with the prescribed ones at `values`, every loop closed.
 
-        Without a `guess` the assembly starts at the description's defaults and
-        follows a continuation path (steps of at most 0.1 in the prescribed
+        Newton starts at `guess`; without one, at the description's defaults
+        and along a continuation path (steps of at most 0.1 in the prescribed
         coordinates), which keeps every loop on the branch the defaults lie on.
+        A weld may also close with the right position and a wrong orientation
+        (the study's local minimum, its Fig. 8): its orientation is checked, and
+        and so are the coordinate ranges; on a defect (or a failure) the assembly
+        is retried from the result
+        clamped to the coordinate ranges, then by continuation from the neutral
+        pose. The report lists what was tried.
         """
         values = np.asarray(values, dtype=float)
-        if guess is not None:
-            return self._newton(values, np.array(guess, dtype=float), max_iterations, raise_on_failure)
+        attempts: list[str] = []
+        last = None if guess is None else np.array(guess, dtype=float)
+        plan = ([("initial guess", "guess")] if guess is not None else []) + [
+            ("clamped to the coordinate ranges", "clamp"), ("continuation from the neutral pose", "continue")]
+        for label, how in plan:
+            if how == "clamp" and last is None:
+                continue
+            try:
+                if how == "continue":
+                    q, report = self._continuation(values, max_iterations)
+                else:
+                    q, report = self._newton(values, last if how == "guess" else self._clamp(last), max_iterations)
+            except AssemblyError as e:
+                attempts.append(f"{label}: {e}")
+                continue
+            defect = self._defect(q)
+            last = q
+            if defect is None:
+                report.attempts = attempts + [f"{label}: ok"]
+                return q, report
+            attempts.append(f"{label}: converged with {defect}")
+        raise AssemblyError(f"{self.plant.description.label}: cannot assemble; tried " + "; ".join(attempts))
+
+    def _continuation(self, values: np.ndarray, max_iterations: int) -> tuple[np.ndarray, AssemblyReport]:
         q = self.plant.default_coordinates()
         start = q[self.prescribed].copy()
         steps = max(1, int(np.ceil(np.abs(values - start).max() / self.CONTINUATION_STEP))) if values.size else 1
         for k in range(1, steps + 1):
-            q, report = self._newton(start + (values - start) * k / steps, q, max_iterations,
-                                     raise_on_failure or k < steps)
+            q, report = self._newton(start + (values - start) * k / steps, q, max_iterations)
         return q, report
 
+    def _clamp(self, q: np.ndarray) -> np.ndarray:
+        out = q.copy()
+        for i, c in enumerate(self.plant.coordinates):
+            if c.range is not None:
+                out[i] = np.clip(out[i], *c.range)
+        return out
+
+    def _defect(self, q: np.ndarray) -> str | None:
+        """What is wrong with a converged assembly: a weld turned against itself, or a
+        coordinate outside its range (e.g. a parallelogram folded onto its other branch)."""
+        for name in self.welds:
+            angle = self.plant.constraint_errors(q, name)[1]
+            if angle > self.ORIENTATION_TOLERANCE:
+                return f"weld {name!r} turned by {angle:.3g} rad"
+        for i, c in enumerate(self.plant.coordinates):
+            if c.range is not None and not c.range[0] - 1e-9 <= q[i] <= c.range[1] + 1e-9:
+                unit, scale = (" deg", 180 / np.pi) if c.kind == "rotation" else (" m", 1.0)
+                return (f"coordinate {c.name!r} = {q[i] * scale:.4g}{unit} outside its range "
+                        f"[{c.range[0] * scale:.4g}, {c.range[1] * scale:.4g}]")
+        return None
+
+    ORIENTATION_TOLERANCE = 1e-8  # rad; a converged weld is ~1e-12 off
     CONTINUATION_STEP = 0.1
 
-    def _newton(self, values: np.ndarray, q: np.ndarray, max_iterations: int,
-                raise_on_failure: bool) -> tuple[np.ndarray, AssemblyReport]:
+    def _newton(self, values: np.ndarray, q: np.ndarray, max_iterations: int) -> tuple[np.ndarray, AssemblyReport]:
         q = q.copy()
         q[self.prescribed] = values
         for i in self.plant.locked:
@@ -104,7 +155,7 @@ class Assembler:
             q, r = trial, r_trial
             history.append(float(np.abs(r).max()))
         report = self._report(q, it, history)
-        if not report.converged and raise_on_failure:
+        if not report.converged:
             raise AssemblyError(f"{self.plant.description.label}: cannot assemble: constraint {report.worst_row} "
                                 f"has residual {report.residual:.3g} after {it} iterations "
                                 f"(tolerance {self.tolerance:.0e})")

@@ -23,6 +23,8 @@ from armrobot.errors import ArmrobotError
 
 from .assembly import Assembler
 from .motion import DEFAULT_CUTOFF_HZ, differentiate
+from armrobot.models.rules import tree_path
+
 from .system import Plant, quiet
 
 
@@ -58,6 +60,13 @@ def check_ranges(plant: Plant, times: np.ndarray, q: np.ndarray, what: str) -> N
 
 def inverse_dynamics(plant: Plant, q: np.ndarray, v: np.ndarray, a: np.ndarray, at: list[str]) -> np.ndarray:
     """Loads (N·m or N) needed at coordinates `at` for the consistent state (q, q', q'')."""
+    return inverse_dynamics_with_multipliers(plant, q, v, a, at)[0]
+
+
+def inverse_dynamics_with_multipliers(plant: Plant, q: np.ndarray, v: np.ndarray, a: np.ndarray,
+                                      at: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Loads at coordinates `at` and the constraint multipliers μ (one per :attr:`Plant.rows`);
+    the constraints' generalised force is -C_qᵀ μ."""
     M = plant.mass_matrix(q)
     f = plant.generalized_forces(q, v)
     C = plant.constraint_jacobian(q)
@@ -71,7 +80,7 @@ def inverse_dynamics(plant: Plant, q: np.ndarray, v: np.ndarray, a: np.ndarray, 
     if np.abs(A @ x - rhs).max() > 1e-8 * scale:
         raise ArmrobotError(f"{plant.description.label}: loads at {at} cannot produce this motion "
                             f"(prescribe as many independent coordinates as the model has DOF)")
-    return x[: len(at)]
+    return x[: len(at)], x[len(at):]
 
 
 def prescribed_motion(plant: Plant, times: np.ndarray, values: dict[str, np.ndarray],
@@ -108,23 +117,93 @@ def prescribed_motion(plant: Plant, times: np.ndarray, values: dict[str, np.ndar
     return Motion(times, q, v, a)
 
 
+@dataclass
+class MixedResult:
+    """Mixed dynamics: the motion, the loads at the prescribed coordinates (samples × prescribed,
+    N·m or N), the applied loads of the other actuators, and the constraint multipliers."""
+
+    motion: Motion
+    prescribed: list[str]
+    loads: np.ndarray
+    applied: dict[str, np.ndarray]
+    multipliers: np.ndarray
+
+
 def mixed_dynamics(plant: Plant, times: np.ndarray, values: dict[str, np.ndarray],
                    rates: dict[str, np.ndarray] | None = None, accelerations: dict[str, np.ndarray] | None = None,
                    loads: dict[str, np.ndarray] | None = None,
-                   cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> tuple[Motion, np.ndarray]:
-    """Motion and loads (samples × prescribed, N·m or N) needed at the prescribed coordinates.
-
-    `loads` are time series of other actuators (by actuator name), applied as given.
-    """
+                   cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> MixedResult:
+    """Prescribe coordinates (as many as the DOF) from time series and compute the loads
+    needed at exactly those coordinates; `loads` are time series of other actuators
+    (by actuator name), applied as given."""
     motion = prescribed_motion(plant, times, values, rates, accelerations, cutoff_hz)
     names = list(values)
-    out = np.zeros((motion.times.size, len(names)))
-    loads = loads or {}
-    for i in range(motion.times.size):
+    N = motion.times.size
+    out, mu = np.zeros((N, len(names))), np.zeros((N, len(plant.rows)))
+    loads = {k: np.asarray(u, dtype=float) for k, u in (loads or {}).items()}
+    for i in range(N):
         plant.set_loads({k: float(u[i]) for k, u in loads.items()})
-        out[i] = inverse_dynamics(plant, motion.q[i], motion.v[i], motion.a[i], names)
+        out[i], mu[i] = inverse_dynamics_with_multipliers(plant, motion.q[i], motion.v[i], motion.a[i], names)
     plant.set_loads({})
-    return motion, out
+    return MixedResult(motion, names, out, loads, mu)
+
+
+def joint_loads(plant: Plant, result: MixedResult, coordinates: list[str]) -> dict[str, np.ndarray]:
+    """Load (N·m or N) acting at each of `coordinates` over a mixed-dynamics result: actuators
+    (computed and applied), passive moments, and for a locked coordinate the reaction of its lock."""
+    desc, motion = plant.description, result.motion
+    out = {c: np.zeros(motion.times.size) for c in coordinates}
+    for k, name in enumerate(result.prescribed):
+        if name in out:
+            out[name] += result.loads[:, k]
+    for actuator, u in result.applied.items():
+        c = desc.actuator(actuator).coordinate
+        if c in out and c not in result.prescribed:
+            out[c] += u
+    for m in desc.passive_moments:
+        if m.coordinate in out:
+            i = plant.index[m.coordinate]
+            out[m.coordinate] += [m.moment(q, v) for q, v in zip(motion.q[:, i], motion.v[:, i])]
+    for k, row in enumerate(plant.rows):
+        c = row.name[: -len(".locked")] if row.name.endswith(".locked") else None
+        if c in out:  # a lock row is C = ±(q_c - value): its generalised force on q_c is -C_qᵀ μ
+            i = plant.index[c]
+            out[c] += np.array([-plant.constraint_jacobian(q)[k, i] * m[k]
+                                for q, m in zip(motion.q, result.multipliers)])
+    return out
+
+
+def weld_wrench(plant: Plant, q: np.ndarray, multipliers: np.ndarray, name: str, h: float = 1e-6
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Force (N) and moment (N·m, about frame_a's origin) that weld `name` exerts on its
+    body_a, in ground, and frame_a's rotation (to express them in that frame).
+
+    From virtual work: the weld's generalised force -C_wᵀ μ on the coordinates
+    that move body_a equals J_aᵀ (F, M), J_a being frame_a's velocity Jacobian.
+    """
+    desc = plant.description
+    constraint = next(c for c in desc.constraints if c.name == name)
+    rows = [k for k, r in enumerate(plant.rows) if r.name.startswith(f"{name}.")]
+    C = plant.constraint_jacobian(q)
+    generalized = -C[rows].T @ multipliers[rows]
+    path = [i for j in tree_path(desc, constraint.body_a) for i in plant.joint_coordinates[j]]
+    marker = plant.constraint_markers[name][0]
+    plant.set_state(q)
+    R0, _ = plant.frame_pose(marker)
+    J = np.zeros((6, len(path)))
+    for k, i in enumerate(path):
+        poses = []
+        for sign in (1.0, -1.0):
+            dq = q.copy()
+            dq[i] += sign * h
+            plant.set_state(dq)
+            poses.append(plant.frame_pose(marker))
+        (Rp, pp), (Rm, pm) = poses
+        W = (Rp - Rm) @ R0.T / (2 * h)
+        J[:3, k] = (pp - pm) / (2 * h)
+        J[3:, k] = [W[2, 1], W[0, 2], W[1, 0]]
+    wrench = np.linalg.lstsq(J.T, generalized[path], rcond=None)[0]
+    return wrench[:3], wrench[3:], R0
 
 
 def kinetic_energy(plant: Plant, q: np.ndarray, v: np.ndarray) -> float:

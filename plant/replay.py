@@ -36,8 +36,9 @@ def motor_torques(plant: Plant, time: np.ndarray, angles: dict[str, np.ndarray],
     values = channels.coordinates_from_angles(desc, angles)
     r = channels.coordinate_rates(desc, rates) if rates else None
     a = channels.coordinate_rates(desc, accelerations) if accelerations else None
-    motion, loads = mixed_dynamics(plant, time, values, r, a, cutoff_hz=cutoff_hz)
-    by_actuator = dict(zip(_prescribed_actuators(plant, list(values)), loads.T))
+    result = mixed_dynamics(plant, time, values, r, a, cutoff_hz=cutoff_hz)
+    motion = result.motion
+    by_actuator = dict(zip(_prescribed_actuators(plant, list(values)), result.loads.T))
     out = channels.channel_torques(desc, by_actuator)
     out.update(channels.torque_outputs(desc, by_actuator))
     return motion, out

@@ -33,6 +33,12 @@ PRIMITIVE = {ROTATION: exu.JointType.RevoluteZ, "translation": exu.JointType.Pri
 AXIS_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 
 
+def rotation_angle(R: np.ndarray) -> float:
+    """Angle (rad) of a rotation matrix, accurate for small angles too."""
+    skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
+    return float(np.arctan2(np.linalg.norm(skew), (np.trace(R) - 1.0) / 2.0))
+
+
 @contextmanager
 def quiet():
     """Silence Exudyn's console banners; its errors still raise Python exceptions."""
@@ -97,6 +103,7 @@ class Plant:
         links: list[_Link] = []
         hidden_locks: list[int] = []  # coordinates standing in for weld joints
         rotor = {a.coordinate: a.rotor_inertia for a in desc.actuators}
+        self.joint_coordinates: dict[str, list[int]] = {}
         for j in self._order_joints():
             if j.parent == GROUND:
                 parent, R_pL, p_pL = -1, np.eye(3), np.zeros(3)
@@ -106,6 +113,7 @@ class Plant:
             if not j.coordinates:
                 hidden_locks.append(len(links))
             previous_align = None
+            self.joint_coordinates[j.name] = list(range(len(links), len(links) + len(motions)))
             for k, c in enumerate(motions):
                 align = z_to(c.axis)
                 if k == 0:
@@ -148,9 +156,11 @@ class Plant:
         self._coordinate_markers = [mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=self.node, coordinate=i))
                                     for i in range(self.n)]
         rows: list[tuple[str, int, int]] = []  # (name, object, local AE index)
+        self.constraint_markers: dict[str, tuple[int, int]] = {}
         for c in desc.constraints:
             ma = self._marker(c.body_a, c.frame_a.p, c.frame_a.R)
             mb = self._marker(c.body_b, c.frame_b.p, c.frame_b.R)
+            self.constraint_markers[c.name] = (ma, mb)
             axes = CONSTRAINT_AXES[c.type]
             obj = mbs.AddObject(ObjectJointGeneric(markerNumbers=[ma, mb], constrainedAxes=list(axes)))
             rows += [(f"{c.name}.{AXIS_NAMES[k]}", obj, k) for k, on in enumerate(axes) if on]
@@ -161,6 +171,10 @@ class Plant:
             rows.append((f"{self.coordinates[i].name}.locked", obj, 0))
         self.loads = {a.name: mbs.AddLoad(LoadCoordinate(markerNumber=self._coordinate_markers[self.index[a.coordinate]],
                                                          load=0.0)) for a in desc.actuators}
+        for m in desc.passive_moments:
+            i = self.index[m.coordinate]
+            mbs.AddLoad(LoadCoordinate(markerNumber=self._coordinate_markers[i], load=0.0,
+                                       loadUserFunction=self._passive_moment_function(m, i)))
         self._outputs = {}
         for o in desc.outputs:
             if o.kind == "position":
@@ -177,6 +191,17 @@ class Plant:
         with quiet():
             self._solver.InitializeSolver(self.mbs, self.settings)
         self.n_ae = self._solver.GetAEsize()
+
+    def _passive_moment_function(self, moment, i: int):
+        """Exudyn load user function of a passive joint moment on coordinate i (N·m)."""
+        node, current = self.node, exu.ConfigurationType.Current
+
+        def load(mbs, t, value):
+            q = mbs.GetNodeOutput(node, exu.OutputVariableType.Coordinates, current)
+            qd = mbs.GetNodeOutput(node, exu.OutputVariableType.Coordinates_t, current)
+            return moment.moment(float(q[i]), float(qd[i]))
+
+        return load
 
     def _marker(self, body: str, point: np.ndarray, rotation: np.ndarray) -> int:
         """A rigid marker whose frame is (`point`, `rotation`) given in `body` coordinates."""
@@ -250,6 +275,17 @@ class Plant:
                                        scalarFactor_ODE1=1.0, velocityLevel=False)
         J = np.array(self._solver.GetSystemJacobian())
         return J[self.n + self._ae_rows, : self.n]
+
+    def frame_pose(self, marker: int) -> tuple[np.ndarray, np.ndarray]:
+        """Rotation and position (m) in ground of a marker's frame at the current state."""
+        R = np.asarray(self.mbs.GetMarkerOutput(marker, exu.OutputVariableType.RotationMatrix)).reshape(3, 3)
+        return R, np.asarray(self.mbs.GetMarkerOutput(marker, exu.OutputVariableType.Position))
+
+    def constraint_errors(self, q: np.ndarray, name: str) -> tuple[float, float]:
+        """Position (m) and orientation (rad) error between the two frames of constraint `name`."""
+        self.set_state(q)
+        (Ra, pa), (Rb, pb) = (self.frame_pose(m) for m in self.constraint_markers[name])
+        return float(np.linalg.norm(pb - pa)), rotation_angle(Ra.T @ Rb)
 
     def output_positions(self, q: np.ndarray) -> dict[str, float]:
         """Position outputs (m) at coordinates q."""
