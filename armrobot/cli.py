@@ -18,10 +18,18 @@ from armrobot.errors import ArmrobotError, AssemblyError
 SIDES = ("right", "left")
 
 
-def _model(args):
+def _subject(args):
+    from armrobot.models.arms.anthropometry import Subject
+
+    lengths = tuple((k, v) for k, v in (("upper_arm", args.upper_arm), ("forearm", args.forearm),
+                                        ("hand", args.hand)) if v is not None)
+    return Subject(args.sex, args.height, args.mass, lengths)
+
+
+def _model(args, name: str | None = None, side: str | None = None):
     from armrobot.models import model
 
-    return model(args.model, args.side, args.params)
+    return model(name or args.model, side or args.side, args.params, _subject(args), args.passive_moments)
 
 
 def _plant(desc):
@@ -57,7 +65,7 @@ def cmd_dof(args) -> int:
         raise ArmrobotError("dof: give a MODEL or --all")
     ok = True
     for name, side in targets:
-        result = audit(library.model(name, side, args.params))
+        result = audit(_model(args, name, side))
         print("\n".join(result.lines()))
         print()
         if result.assembly_error:
@@ -69,17 +77,20 @@ def cmd_dof(args) -> int:
 def cmd_inverse(args) -> int:
     from armrobot.data import csvfile
     from armrobot.data.conventions import torques_from_kinarm
-    from armrobot.plant.replay import motor_torques
+    from armrobot.plant.replay import coupled_outputs, motor_torques
 
     desc = _model(args)
     trial = csvfile.read(args.trial, args.side)
     angles, rates, accelerations = _angles(trial, args.convention)
-    _, torques = motor_torques(_plant(desc), trial.time, angles, rates if accelerations else None,
-                               accelerations if rates else None, args.cutoff)
-    recorded = torques_from_kinarm({a.name: torques[a.name] for a in desc.actuators}, args.convention)
+    plant = _plant(desc)
+    result, torques = motor_torques(plant, trial.time, angles, rates if accelerations else None,
+                                    accelerations if rates else None, args.cutoff)
+    recorded = torques_from_kinarm({k: torques[k] for k in ("motor1", "motor2")}, args.convention)
     columns = {"time": trial.time}
     columns.update({f"{name}_torque": value for name, value in recorded.items()})
     columns.update({k: v for k, v in torques.items() if k.endswith("_torque")})
+    if any(c.name.startswith("arm.") for c in desc.coordinates):
+        columns.update(coupled_outputs(plant, result))  # arm angles, speeds, torques; hand interaction
     csvfile.write(args.out, columns, args.force)
     print(f"wrote {args.out}: {trial.time.size} samples, columns {', '.join(columns)}")
     return 0
@@ -94,7 +105,7 @@ def cmd_forward(args) -> int:
     desc = _model(args)
     plant = _plant(desc)
     table = csvfile.read(args.torques, args.side)
-    torques = torques_to_kinarm({a.name: table.get(f"{a.name}_torque") for a in desc.actuators}, args.convention)
+    torques = torques_to_kinarm({k: table.get(f"{k}_torque") for k in ("motor1", "motor2")}, args.convention)
     if args.trial:
         trial = csvfile.read(args.trial, args.side)
         angles, rates, _ = _angles(trial, args.convention)
@@ -119,9 +130,10 @@ def cmd_roundtrip(args) -> int:
     from armrobot.plant.replay import initial_state, motion_from_torques, motor_torques, trial_start
 
     targets = [(n, args.side) for n in library.names()] if args.all or not args.model else [(args.model, args.side)]
+    targets = [(n, s) for n, s in targets if n != "arm"]
     worst = 0.0
     for name, side in targets:
-        desc = library.model(name, side, args.params)
+        desc = _model(args, name, side)
         plant = _plant(desc)
         reach = kinarm_reach(side=side)
         t = reach["time"]
@@ -130,7 +142,7 @@ def cmd_roundtrip(args) -> int:
         _, torques = motor_torques(plant, t, angles, cutoff_hz=args.cutoff)
         t1 = time.perf_counter()
         start = initial_state(plant, *trial_start(t, angles, None, args.cutoff))
-        _, out = motion_from_torques(plant, t, {a.name: torques[a.name] for a in desc.actuators}, start)
+        _, out = motion_from_torques(plant, t, {k: torques[k] for k in ("motor1", "motor2")}, start)
         t2 = time.perf_counter()
         errs = {k: float(np.degrees(np.sqrt(np.mean((out[k] - angles[k]) ** 2)))) for k in angles}
         worst = max(worst, *errs.values())
@@ -173,6 +185,13 @@ def parser() -> argparse.ArgumentParser:
             s.add_argument("--model", required=required, help="bundled model name or description .json")
         s.add_argument("--side", choices=SIDES, default="right")
         s.add_argument("--params", type=Path, help="parameter set (JSON) replacing the bundled one")
+        arm = s.add_argument_group("subject (models with an arm, e.g. kinarm-exo+arm)")
+        arm.add_argument("--sex", choices=("male", "female"), default="male")
+        arm.add_argument("--height", type=float, default=1.82, help="stature (m), default 1.82")
+        arm.add_argument("--mass", type=float, default=82.0, help="body mass (kg), default 82")
+        for seg in ("upper-arm", "forearm", "hand"):
+            arm.add_argument(f"--{seg}", type=float, help=f"measured {seg} length (m), replaces the scaled one")
+        arm.add_argument("--passive-moments", action="store_true", help="add passive joint moments to the arm")
 
     def smoothing(s):
         s.add_argument("--cutoff", type=float, default=20.0,

@@ -22,8 +22,8 @@ SIDES = ("right", "left")
 
 
 def names(robots_only: bool = False) -> list[str]:
-    """Names of the bundled models: the robots and, unless `robots_only`, each robot with the arm."""
-    return sorted(ROBOTS) + ([] if robots_only else sorted(n + COUPLED for n in ROBOTS))
+    """Names of the bundled models: the robots and, unless `robots_only`, the arm and each robot with it."""
+    return sorted(ROBOTS) + ([] if robots_only else [mobl_arms.NAME] + sorted(n + COUPLED for n in ROBOTS))
 
 
 def coupled(robot: str, side: str = "right", parameters: str | Path | dict | None = None,

@@ -57,6 +57,12 @@ class DofAudit:
             f"declared DOF: {d.intended_dof}",
             f"Grübler DOF: {self.grubler.dof}",
         ]
+        coupling = d.metadata.get("coupling")
+        if coupling:
+            out.append(f"coupling: shoulder axes {coupling['shoulder_offset_m'] * 1e3:.3f} mm / "
+                       f"{np.degrees(coupling['shoulder_angle_rad']):.3f} deg apart, elbow axes "
+                       f"{coupling['elbow_offset_m'] * 1e3:.3f} mm / {np.degrees(coupling['elbow_angle_rad']):.3f} deg, "
+                       f"hand rest to grip {coupling['hand_rest_offset_m'] * 1e3:.3f} mm")
         if self.assembly is not None:
             out.append(self.assembly.summary())
         if self.assembly_error:

@@ -14,6 +14,11 @@ from armrobot.models.description import ModelDescription
 from armrobot.models.sensors import angle_value, coordinate_from_angle, torque_value
 
 
+def robot_prefix(desc: ModelDescription) -> str:
+    """'robot.' for a robot coupled to an arm, '' for a robot alone."""
+    return "robot." if any(o.name == "robot.L1Ang" for o in desc.outputs) else ""
+
+
 def _coefficient(desc: ModelDescription, output: str) -> tuple[str, float]:
     o = desc.output(output)
     if o.kind != "angle" or len(o.terms) != 1:

@@ -48,18 +48,13 @@ class ChainResult:
     steps: list[str] = field(default_factory=list)
 
 
-def prefix(desc) -> str:
-    """'robot.' for a coupled model, '' for a robot alone."""
-    return "robot." if any(o.name == "robot.L1Ang" for o in desc.outputs) else ""
-
-
 def _robot_values(plant: Plant, angles: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    pre = prefix(plant.description)
+    pre = channels.robot_prefix(plant.description)
     return channels.coordinates_from_angles(plant.description, {pre + k: v for k, v in angles.items()})
 
 
 def _robot_angles(plant: Plant, motion: Motion) -> dict[str, np.ndarray]:
-    pre = prefix(plant.description)
+    pre = channels.robot_prefix(plant.description)
     values = {n: motion.q[:, i] for i, n in enumerate(plant.names)}
     out = channels.angles(plant.description, values, [pre + "L1Ang", pre + "L2Ang"])
     return {k[len(pre):]: v for k, v in out.items()}
@@ -90,7 +85,7 @@ def robot_chain(plant: Plant, time: np.ndarray, angles: dict[str, np.ndarray], c
 
 def condition_1(robot: Plant, time, angles, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> ChainResult:
     """Active robot, no arm."""
-    if prefix(robot.description):
+    if channels.robot_prefix(robot.description):
         raise ArmrobotError("condition 1 is the robot alone; pass the robot's plant")
     return robot_chain(robot, time, angles, 1, cutoff_hz=cutoff_hz)
 
@@ -102,7 +97,7 @@ def condition_2(coupled: Plant, time, angles, cutoff_hz: float = DEFAULT_CUTOFF_
 
 
 def _require_arm(plant: Plant, condition: int) -> None:
-    if not prefix(plant.description):
+    if not channels.robot_prefix(plant.description):
         raise ArmrobotError(f"condition {condition} needs a robot coupled to an arm (e.g. kinarm-exo+arm)")
 
 
@@ -111,7 +106,7 @@ def arm_chain(coupled: Plant, time, angles, cutoff_hz: float = DEFAULT_CUTOFF_HZ
     """Robot angles →(mixed)→ arm angles →(mixed)→ arm torques: the robot motion, the arm's
     angles (all coordinates) and its torques by arm actuator."""
     kinematics = mixed_dynamics(coupled, time, _robot_values(coupled, angles), cutoff_hz=cutoff_hz).motion
-    arm = [n for n in coupled.names if n.startswith("arm.")]
+    arm = [n for n in coupled.described_names if n.startswith("arm.")]
     arm_angles = {n: kinematics.q[:, coupled.index[n]] for n in arm}
     driven = [f"arm.{c}" for c in ARM_ACTUATED]
     idx = [coupled.index[n] for n in driven]

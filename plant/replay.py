@@ -12,7 +12,7 @@ from armrobot.errors import ArmrobotError
 
 from . import channels
 from .assembly import Assembler
-from .dynamics import Motion, forward_dynamics, mixed_dynamics
+from .dynamics import MixedResult, Motion, forward_dynamics, joint_loads, mixed_dynamics, weld_wrench
 from .motion import DEFAULT_CUTOFF_HZ, differentiate
 from .system import Plant
 
@@ -27,21 +27,31 @@ def _prescribed_actuators(plant: Plant, coordinates: list[str]) -> list[str]:
     return [by_coordinate[c] for c in coordinates]
 
 
+def _prefixed(desc, values: dict | None) -> dict | None:
+    pre = channels.robot_prefix(desc)
+    return None if values is None else {pre + k: v for k, v in values.items()}
+
+
+def _unprefixed(desc, values: dict) -> dict:
+    pre = channels.robot_prefix(desc)
+    return {k[len(pre):] if k.startswith(pre) else k: v for k, v in values.items()}
+
+
 def motor_torques(plant: Plant, time: np.ndarray, angles: dict[str, np.ndarray],
                   rates: dict[str, np.ndarray] | None = None, accelerations: dict[str, np.ndarray] | None = None,
-                  cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> tuple[Motion, dict[str, np.ndarray]]:
-    """Mixed dynamics of recorded angles (rad): the motion and the torques (N·m) by actuator
-    (channel convention) plus every torque output (e.g. shoulder_torque)."""
+                  cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> tuple[MixedResult, dict[str, np.ndarray]]:
+    """Mixed dynamics of recorded robot angles (rad, keyed L1Ang / L2Ang): the result and the
+    torques (N·m) by robot actuator (channel convention) plus every robot torque output (e.g.
+    shoulder_torque). On a coupled model the names carry no ``robot.`` prefix here."""
     desc = plant.description
-    values = channels.coordinates_from_angles(desc, angles)
-    r = channels.coordinate_rates(desc, rates) if rates else None
-    a = channels.coordinate_rates(desc, accelerations) if accelerations else None
+    values = channels.coordinates_from_angles(desc, _prefixed(desc, angles))
+    r = channels.coordinate_rates(desc, _prefixed(desc, rates)) if rates else None
+    a = channels.coordinate_rates(desc, _prefixed(desc, accelerations)) if accelerations else None
     result = mixed_dynamics(plant, time, values, r, a, cutoff_hz=cutoff_hz)
-    motion = result.motion
     by_actuator = dict(zip(_prescribed_actuators(plant, list(values)), result.loads.T))
     out = channels.channel_torques(desc, by_actuator)
     out.update(channels.torque_outputs(desc, by_actuator))
-    return motion, out
+    return result, _unprefixed(desc, out)
 
 
 def initial_state(plant: Plant, angles: dict[str, float] | None = None,
@@ -53,8 +63,8 @@ def initial_state(plant: Plant, angles: dict[str, float] | None = None,
         values = {n: plant.default_coordinates()[plant.index[n]] for n in names}
         rate_values = {n: 0.0 for n in names}
     else:
-        values = channels.coordinates_from_angles(desc, angles)
-        rate_values = channels.coordinate_rates(desc, rates or {k: 0.0 for k in angles})
+        values = channels.coordinates_from_angles(desc, _prefixed(desc, angles))
+        rate_values = channels.coordinate_rates(desc, _prefixed(desc, rates or {k: 0.0 for k in angles}))
         names = list(values)
     assembler = Assembler(plant, names)
     q, _ = assembler.positions(np.array([values[n] for n in names]))
@@ -73,11 +83,40 @@ def trial_start(time: np.ndarray, angles: dict[str, np.ndarray], rates: dict[str
 
 def motion_from_torques(plant: Plant, time: np.ndarray, torques: dict[str, np.ndarray],
                         start: tuple[np.ndarray, np.ndarray]) -> tuple[Motion, dict[str, np.ndarray]]:
-    """Forward dynamics under channel torques (N·m, by actuator) from state `start`;
-    returns the motion and every angle output (rad) at the sample times."""
+    """Forward dynamics under channel torques (N·m, by robot actuator, unprefixed) from state
+    `start`; returns the motion and every angle output (rad) at the sample times."""
     desc = plant.description
-    loads = channels.loads_from_channel_torques(desc, torques)
+    loads = channels.loads_from_channel_torques(desc, _prefixed(desc, torques))
     motion = forward_dynamics(plant, time, loads, *start)
     values = {n: motion.q[:, i] for i, n in enumerate(plant.names)}
     names = [o.name for o in desc.outputs if o.kind == "angle"]
-    return motion, channels.angles(desc, values, names)
+    return motion, _unprefixed(desc, channels.angles(desc, values, names))
+
+
+def coupled_outputs(plant: Plant, result: MixedResult, weld: str = "interaction") -> dict[str, np.ndarray]:
+    """Outputs of a robot–arm model over a mixed-dynamics result, by name.
+
+    ``arm.<coordinate>`` (rad), ``arm.<coordinate>.speed`` (rad/s), ``arm.<coordinate>.torque``
+    (N·m: actuators, passive moments, and for the locked shoulder_elv its lock's reaction);
+    the weld's force and moment on the hand about the grip (N, N·m) in ground,
+    ``interaction.force.x|y|z`` and ``interaction.torque.x|y|z``, and in the hand's grip
+    frame, ``interaction.hand.force.x|y|z`` and ``interaction.hand.torque.x|y|z``.
+    """
+    motion = result.motion
+    arm = [n for n in plant.described_names if n.startswith("arm.")]
+    out: dict[str, np.ndarray] = {}
+    for n in arm:
+        out[n] = motion.q[:, plant.index[n]]
+        out[f"{n}.speed"] = motion.v[:, plant.index[n]]
+    out.update({f"{n}.torque": v for n, v in joint_loads(plant, result, arm).items()})
+    wrenches = [weld_wrench(plant, q, mu, weld) for q, mu in zip(motion.q, result.multipliers)]
+    force = np.array([w[0] for w in wrenches])
+    torque = np.array([w[1] for w in wrenches])
+    hand_force = np.array([w[2].T @ w[0] for w in wrenches])
+    hand_torque = np.array([w[2].T @ w[1] for w in wrenches])
+    for k, axis in enumerate("xyz"):
+        out[f"{weld}.force.{axis}"] = force[:, k]
+        out[f"{weld}.torque.{axis}"] = torque[:, k]
+        out[f"{weld}.hand.force.{axis}"] = hand_force[:, k]
+        out[f"{weld}.hand.torque.{axis}"] = hand_torque[:, k]
+    return out

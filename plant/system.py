@@ -218,6 +218,12 @@ class Plant:
         """Coordinate names in Exudyn order."""
         return [c.name for c in self.coordinates]
 
+    @property
+    def described_names(self) -> list[str]:
+        """Names of the description's coordinates (without the stand-ins of weld joints), in Exudyn order."""
+        described = {c.name for c in self.description.coordinates}
+        return [n for n in self.names if n in described]
+
     def default_coordinates(self) -> np.ndarray:
         """The description's default coordinates (rad, m)."""
         return np.array([c.default for c in self.coordinates])

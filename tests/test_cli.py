@@ -157,3 +157,19 @@ def test_study_convention_round_trip(tmp_path):
     assert main(["forward", "--model", "kinarm-exo-4link", "--torques", str(outs["study"]), "--trial", str(study),
                  "--convention", "study", "--out", str(out)]) == 0
     assert np.degrees(np.abs(csvfile.read(out).get("Right_L1Ang") - m1).max()) < 1e-3
+
+
+def test_coupled_model_dof_and_arm_outputs(tmp_path, capsys):
+    assert main(["dof", "kinarm-exo+arm", "--side", "left", "--height", "1.70", "--mass", "65"]) == 0
+    out = capsys.readouterr().out
+    assert "Grübler DOF: 2" in out and "numerical DOF: 2" in out and "redundant constraints: 0" in out
+    trial = tmp_path / "reach.csv"
+    reach = kinarm_reach()
+    csvfile.write(trial, {k: reach[k][::20] for k in ("time", "Right_L1Ang", "Right_L2Ang")})
+    o = tmp_path / "o.csv"
+    assert main(["inverse", "--model", "kinarm-exo-4link+arm", "--trial", str(trial), "--out", str(o)]) == 0
+    columns = csvfile.read(o).channels
+    for name in ("motor1_torque", "arm.elbow_flexion", "arm.shoulder_elv.torque", "interaction.force.y",
+                 "interaction.hand.torque.z"):
+        assert name in columns
+    np.testing.assert_allclose(columns["arm.shoulder_elv"], np.pi / 2)

@@ -1,0 +1,185 @@
+"""The robot coupled to the arm: DOF, robust assembly, a planar closed form, energy,
+the weld's wrench against static equilibrium, and the study's condition chains."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from armrobot.data.reach import kinarm_reach
+from armrobot.models import model
+from armrobot.models.joints import ROTATION
+from armrobot.models.kinematics import body_poses, joint_motion
+from armrobot.plant import conditions
+from armrobot.plant.assembly import Assembler
+from armrobot.plant.audit import audit
+from armrobot.plant.dynamics import forward_dynamics, kinetic_energy, mixed_dynamics
+from armrobot.plant.replay import coupled_outputs, initial_state, motor_torques
+from armrobot.plant.system import Plant
+
+from .conftest import plant
+
+COUPLED = ("kinarm-exo+arm", "kinarm-exo-4link+arm")
+
+
+@pytest.mark.parametrize("name", COUPLED)
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_dof_of_coupled_models(name, side):
+    result = audit(model(name, side))
+    assert (result.grubler.dof, result.numerical_dof, result.redundant, result.violations) == (2, 2, 0, [])
+    assert result.description.metadata["coupling"]["elbow_offset_m"] < 1e-12
+
+
+@pytest.mark.parametrize("name", COUPLED)
+def test_assembly_from_100_random_guesses(name):
+    p = plant(name)
+    a = Assembler(p, p.description.independent_coordinates)
+    rng = np.random.default_rng(42)
+    target = p.default_coordinates()[a.prescribed] + np.radians([15.0, 25.0])  # shoulder 15°, elbow 100°
+    worst = [0.0, 0.0]
+    retried = 0
+    for _ in range(100):
+        guess = p.default_coordinates().copy()
+        for i, c in enumerate(p.coordinates):
+            if c.locked:
+                continue
+            if c.name.startswith("arm.") and c.range is not None:
+                guess[i] = rng.uniform(*c.range)
+            elif c.name.startswith("robot.") and c.kind == ROTATION:
+                guess[i] += rng.uniform(-np.pi / 6, np.pi / 6)
+        q, report = a.positions(target, guess)
+        position, orientation = p.constraint_errors(q, "interaction")
+        worst = [max(worst[0], position), max(worst[1], orientation)]
+        retried += len(report.attempts) > 1
+    assert worst[0] <= 1e-9 and worst[1] <= 1e-8
+    assert retried > 0  # the wrong-orientation minimum is met and recovered from
+
+
+def test_assembly_that_cannot_succeed_says_why():
+    from armrobot.errors import AssemblyError
+
+    p = plant("kinarm-exo-4link+arm")
+    a = Assembler(p, p.description.independent_coordinates)
+    with pytest.raises(AssemblyError, match=r"arm\.elbow_flexion.*outside its range"):
+        a.positions(p.default_coordinates()[a.prescribed] + np.radians([-20.0, 45.0]))  # elbow 155° > 130°
+
+
+def _planar_arm_torques(arm_desc, s, e, sd, ed, sdd, edd):
+    """Independent closed form: the arm in the horizontal plane as a 2-link (upper arm; forearm+hand)."""
+    hum, rad, hand = (arm_desc.body(n) for n in ("humerus", "radius", "hand"))
+    L1 = -hum.frames["elbow"].position[1]
+    Lf = -rad.frames["wrist"].position[1]
+    m1, c1, I1 = hum.mass, -hum.com[1], hum.I[0, 0]  # the vertical axis is the body X axis in this pose
+    mr, cr, Ir = rad.mass, -rad.com[1], rad.I[0, 0]
+    mh, ch, Ih = hand.mass, Lf - hand.com[1], hand.I[0, 0]
+    m2 = mr + mh
+    c2 = (mr * cr + mh * ch) / m2
+    I2 = Ir + mr * (cr - c2) ** 2 + Ih + mh * (ch - c2) ** 2
+    cos, sin = np.cos(e), np.sin(e)
+    M11 = I1 + m1 * c1**2 + I2 + m2 * (L1**2 + c2**2 + 2 * L1 * c2 * cos)
+    M12 = I2 + m2 * (c2**2 + L1 * c2 * cos)
+    M22 = I2 + m2 * c2**2
+    Qs = M11 * sdd + M12 * edd - m2 * L1 * c2 * sin * (2 * sd * ed + ed**2)
+    Qe = M12 * sdd + M22 * edd + m2 * L1 * c2 * sin * sd**2
+    return Qs - Qe, Qe  # conjugate to the global angles L1Ang, L2Ang
+
+
+@pytest.mark.parametrize("robot", ["kinarm-exo-4link", "kinarm-exo"])
+def test_passive_arm_adds_the_planar_two_link_closed_form(robot):
+    reach = kinarm_reach(shoulder_deg=(0.0, 25.0), elbow_deg=(90.0, 60.0))
+    t = reach["time"][::10]
+    pick = lambda k: {a: reach[f"Right_{a}{k}"][::10] for a in ("L1", "L2")}
+    rename = lambda d: {f"{k}Ang": v for k, v in d.items()}
+    angles, rates, acc = rename(pick("Ang")), rename(pick("Vel")), rename(pick("Acc"))
+    coupled_plant = plant(robot + "+arm")
+    fitted = coupled_plant.description.metadata["robot"]["parameters"]  # the robot fitted to the subject
+    _, alone = motor_torques(Plant(model(robot, parameters=fitted)), t, angles, rates, acc)
+    _, coupled = motor_torques(coupled_plant, t, angles, rates, acc)
+    s, e = angles["L1Ang"], angles["L2Ang"] - angles["L1Ang"]
+    sd, ed = rates["L1Ang"], rates["L2Ang"] - rates["L1Ang"]
+    sdd, edd = acc["L1Ang"], acc["L2Ang"] - acc["L1Ang"]
+    arm = model(robot + "+arm")
+    from armrobot.models.arms.mobl_arms import build
+
+    T1, T2 = _planar_arm_torques(build(), s, e, sd, ed, sdd, edd)
+    assert arm.metadata["arm"]["subject"]["height"] == 1.82
+    assert np.abs(coupled["motor1"] - alone["motor1"] - T1).max() <= 1e-6
+    assert np.abs(coupled["motor2"] - alone["motor2"] - T2).max() <= 1e-6
+
+
+@pytest.mark.parametrize("name", COUPLED)
+def test_coupled_energy_is_conserved_without_torque(name):
+    p = plant(name)
+    q0, v0 = initial_state(p, {"L1Ang": 0.1, "L2Ang": 1.6}, {"L1Ang": 0.3, "L2Ang": 0.2})
+    forward_dynamics(p, np.linspace(0.0, 2.0, 201), {}, q0, v0, max_step=5e-4)
+    Q, V = p.recorded_motion()
+    energy = np.array([kinetic_energy(p, q, v) for q, v in zip(Q[:, 1:], V[:, 1:])])
+    assert np.abs(energy / energy[0] - 1.0).max() <= 1e-6
+
+
+def _axes(desc, values):
+    """(point, unit axis) in ground of every unlocked arm coordinate, from the numpy kinematics."""
+    poses = body_poses(desc, values)
+    out = {}
+    for j in desc.joints:
+        if not j.child.startswith("arm."):
+            continue
+        R, p = poses[j.parent]
+        RJ, pJ = R @ j.parent_frame.R, p + R @ j.parent_frame.p
+        for k, c in enumerate(j.coordinates):
+            Rm, _ = joint_motion(j, [values[x.name] for x in j.coordinates[:k]] + [0.0] * (len(j.coordinates) - k))
+            if not c.locked:
+                out[c.name] = (pJ, RJ @ Rm @ np.asarray(c.axis))
+    return out, poses
+
+
+def test_weld_wrench_balances_gravity_on_every_free_arm_joint():
+    p = plant("kinarm-exo-4link+arm")
+    desc = p.description
+    t = np.linspace(0.0, 0.02, 3)
+    start = initial_state(p, {"L1Ang": 0.3, "L2Ang": 1.5})
+    values = {n: np.full(t.size, start[0][p.index[n]]) for n in desc.independent_coordinates}
+    result = mixed_dynamics(p, t, values, {n: np.zeros(t.size) for n in values}, {n: np.zeros(t.size) for n in values})
+    out = coupled_outputs(p, result)
+    F = np.array([out[f"interaction.force.{a}"][0] for a in "xyz"])
+    M = np.array([out[f"interaction.torque.{a}"][0] for a in "xyz"])
+    q = dict(zip(p.names, result.motion.q[0]))
+    axes, poses = _axes(desc, q)
+    grip = desc.constraints[-1]
+    Rh, ph = poses[grip.body_a]
+    r_grip = ph + Rh @ np.asarray(grip.frame_a.position)
+    g = np.asarray(desc.gravity)
+    for name, (point, axis) in axes.items():
+        distal = [b for b in desc.bodies if b.name.startswith("arm.") and _below(desc, name, b.name)]
+        gravity = sum(np.cross(poses[b.name][1] + poses[b.name][0] @ np.asarray(b.com) - point, b.mass * g) for b in distal)
+        hand = np.cross(r_grip - point, F) + M
+        assert (hand + gravity) @ axis == pytest.approx(0.0, abs=1e-8), name
+    assert F[1] > 0  # the hand rest holds the hand up
+    assert out["arm.shoulder_elv.torque"][0] != 0.0 and out["arm.elv_angle.torque"][0] == pytest.approx(0.0, abs=1e-9)
+
+
+def _below(desc, coordinate: str, body: str) -> bool:
+    """Whether `body` moves with `coordinate` (is in the subtree of its joint)."""
+    joint = next(j for j in desc.joints if coordinate in [c.name for c in j.coordinates])
+    parent = {j.child: j.parent for j in desc.joints}
+    cur = body
+    while cur in parent:
+        if cur == joint.child:
+            return True
+        cur = parent[cur]
+    return False
+
+
+@pytest.mark.parametrize("robot", ["kinarm-exo-4link", "kinarm-exo"])
+def test_condition_chains_reproduce_the_reach(robot):
+    reach = kinarm_reach()
+    t = reach["time"]
+    angles = {k: reach[f"Right_{k}"] for k in ("L1Ang", "L2Ang")}
+    for k, chain in conditions.CONDITIONS.items():
+        result = chain(plant(robot) if k == 1 else plant(robot + "+arm"), t, angles)
+        for j in angles:
+            rmse = np.degrees(np.sqrt(np.mean((result.simulated[j] - angles[j]) ** 2)))
+            assert rmse <= 1e-3, (k, j, rmse)
+        if k >= 3:
+            assert set(result.arm_torques) == {"arm.shoulder", "arm.elbow"}
+            assert len(result.arm_angles) == 7
