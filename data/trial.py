@@ -18,13 +18,18 @@ def channel(side: str, name: str) -> str:
 
 @dataclass
 class Trial:
-    """One trial: strictly increasing `time` (s) and equally long channels."""
+    """One trial: strictly increasing `time` (s) and equally long channels (SI units: rad,
+    rad/s, rad/s², N·m, m). `condition` (1–4), `target` and `segment` ('out' / 'in') say
+    what the trial is, when known; `metadata` holds e.g. the robot's parameters."""
 
     time: np.ndarray
     channels: dict[str, np.ndarray]
     source: str = "<trial>"
     side: str = "right"
     metadata: dict = field(default_factory=dict)
+    condition: int | None = None
+    target: int | None = None
+    segment: str | None = None
 
     def __post_init__(self) -> None:
         self.time = np.asarray(self.time, dtype=float)
@@ -53,6 +58,11 @@ class Trial:
         """Channel `name` of this trial's side (e.g. 'L1Ang' -> 'Right_L1Ang')."""
         return self.get(channel(self.side, name))
 
+    @property
+    def rate(self) -> float:
+        """Sample rate (Hz) from the median sample spacing."""
+        return float(1.0 / np.median(np.diff(self.time)))
+
     def has(self, name: str) -> bool:
         """Whether the side's channel `name` exists."""
         return channel(self.side, name) in self.channels
@@ -65,3 +75,21 @@ def check_samples(source: str, name: str, values: np.ndarray, time: np.ndarray |
         k = int(bad[0])
         at = f" (t = {time[k]:g} s)" if time is not None and np.isfinite(time[k]) else ""
         raise TrialError(f"{source}: channel {name!r} sample {k}{at} is not a finite number")
+
+
+def unit_of(name: str) -> str:
+    """SI unit of a Dexterit-E channel from its name."""
+    for suffix, unit in (("Ang", "rad"), ("Vel", "rad/s"), ("Acc", "rad/s^2"), ("TorCMD", "N*m"),
+                         ("TorFRC", "N*m"), ("HandX", "m"), ("HandY", "m")):
+        if name.endswith(suffix):
+            return unit
+    return ""
+
+
+def infer_side(channels: dict, source: str) -> str:
+    """The side whose L1Ang / L2Ang channels a trial holds."""
+    sides = [s for s, pre in SIDES.items() if f"{pre}_L1Ang" in channels]
+    if len(sides) != 1:
+        raise TrialError(f"{source}: cannot tell the side: expected Right_L1Ang or Left_L1Ang "
+                         f"(found {'both' if sides else 'neither'})")
+    return sides[0]

@@ -43,6 +43,7 @@ def prefixed(desc: ModelDescription, prefix: str) -> ModelDescription:
         actuators=tuple(replace(a, name=n(a.name), coordinate=n(a.coordinate), conjugate_output=n(a.conjugate_output))
                         for a in desc.actuators),
         passive_moments=tuple(replace(m, name=n(m.name), coordinate=n(m.coordinate)) for m in desc.passive_moments),
+        frictions=tuple(replace(f, name=n(f.name), coordinate=n(f.coordinate)) for f in desc.frictions),
         outputs=outputs, independent_coordinates=tuple(n(c) for c in desc.independent_coordinates))
 
 
@@ -169,6 +170,7 @@ def couple(robot: ModelDescription, arm: ModelDescription, locks: dict[str, floa
         name=f"{robot.name}+arm", side=robot.side, intended_dof=robot.intended_dof + arm.intended_dof - 6 - len(locks),
         bodies=r.bodies + a.bodies, joints=r.joints + a.joints, constraints=r.constraints + a.constraints + (weld,),
         actuators=r.actuators + a.actuators, passive_moments=r.passive_moments + a.passive_moments,
+        frictions=r.frictions + a.frictions,
         outputs=r.outputs + a.outputs, independent_coordinates=r.independent_coordinates,
         gravity=robot.gravity, assembly_tolerance=robot.assembly_tolerance,
         metadata={"robot": robot.metadata, "arm": arm.metadata, "coupling": report.to_dict()})

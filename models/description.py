@@ -19,7 +19,7 @@ import jsonschema
 from armrobot.errors import DescriptionError, OutputExistsError
 
 from .constraints import LoopConstraint
-from .forces import Actuator, PassiveMoment
+from .forces import Actuator, JointFriction, PassiveMoment
 from .interfaces import GROUND, Vector3, as_vector3
 from .joints import JOINT_TYPES, Coordinate, Joint
 from .parts import Body
@@ -38,6 +38,7 @@ class ModelDescription:
     constraints: tuple[LoopConstraint, ...] = ()
     actuators: tuple[Actuator, ...] = ()
     passive_moments: tuple[PassiveMoment, ...] = ()
+    frictions: tuple[JointFriction, ...] = ()
     outputs: tuple[Output, ...] = ()
     independent_coordinates: tuple[str, ...] = ()
     gravity: Vector3 = (0.0, -9.81, 0.0)
@@ -101,6 +102,7 @@ class ModelDescription:
             "constraints": [c.to_dict() for c in self.constraints],
             "actuators": [a.to_dict() for a in self.actuators],
             "passive_moments": [m.to_dict() for m in self.passive_moments],
+            "frictions": [f.to_dict() for f in self.frictions],
             "outputs": [o.to_dict() for o in self.outputs],
         }
 
@@ -135,6 +137,7 @@ def from_dict(d: dict, source: str = "<description>") -> ModelDescription:
         constraints=tuple(LoopConstraint.from_dict(c) for c in d.get("constraints", [])),
         actuators=tuple(Actuator.from_dict(a) for a in d.get("actuators", [])),
         passive_moments=tuple(PassiveMoment.from_dict(m) for m in d.get("passive_moments", [])),
+        frictions=tuple(JointFriction.from_dict(f) for f in d.get("frictions", [])),
         outputs=tuple(Output.from_dict(o) for o in d.get("outputs", [])),
         independent_coordinates=tuple(d.get("independent_coordinates", [])),
         gravity=as_vector3(d.get("gravity", (0.0, -9.81, 0.0))),
@@ -157,6 +160,7 @@ def check_references(desc: ModelDescription, source: str = "<description>") -> N
                         ("coordinates", [c.name for c in desc.coordinates]),
                         ("actuators", [a.name for a in desc.actuators]),
                         ("passive_moments", [m.name for m in desc.passive_moments]),
+                        ("frictions", [f.name for f in desc.frictions]),
                         ("outputs", [o.name for o in desc.outputs])):
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
@@ -180,9 +184,10 @@ def check_references(desc: ModelDescription, source: str = "<description>") -> N
     for i, a in enumerate(desc.actuators):
         if a.coordinate not in coords:
             fail(f"actuators[{i}].coordinate", f"unknown coordinate {a.coordinate!r}")
-    for i, m in enumerate(desc.passive_moments):
-        if m.coordinate not in coords:
-            fail(f"passive_moments[{i}].coordinate", f"unknown coordinate {m.coordinate!r}")
+    for kind, elements in (("passive_moments", desc.passive_moments), ("frictions", desc.frictions)):
+        for i, m in enumerate(elements):
+            if m.coordinate not in coords:
+                fail(f"{kind}[{i}].coordinate", f"unknown coordinate {m.coordinate!r}")
     outputs = {o.name for o in desc.outputs}
     for i, a in enumerate(desc.actuators):
         if a.conjugate_output and a.conjugate_output not in outputs:

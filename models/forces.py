@@ -75,3 +75,36 @@ class PassiveMoment:
         return PassiveMoment(d["name"], d["coordinate"], float(d["q_low"]), float(d["q_high"]),
                              float(d.get("k_low", 1.0)), float(d.get("k_high", 1.0)), float(d.get("rate", 10.0)),
                              float(d.get("damping", 0.0)))
+
+
+@dataclass(frozen=True)
+class JointFriction:
+    """Joint friction (N·m) on one coordinate: viscous plus Coulomb smoothed by tanh,
+
+        M(q') = -viscous·q' - coulomb·tanh(q' / smoothing)
+
+    viscous in N·m·s/rad, coulomb in N·m, smoothing in rad/s.
+    """
+
+    name: str
+    coordinate: str
+    viscous: float = 0.0
+    coulomb: float = 0.0
+    smoothing: float = 0.05
+
+    def moment(self, q: float, qd: float) -> float:
+        """The friction moment (N·m) at rate `qd` (rad/s); `q` is unused."""
+        import math
+
+        return -self.viscous * qd - self.coulomb * math.tanh(qd / self.smoothing)
+
+    def to_dict(self) -> dict:
+        """JSON form of the friction element."""
+        return {"name": self.name, "coordinate": self.coordinate, "viscous": self.viscous,
+                "coulomb": self.coulomb, "smoothing": self.smoothing}
+
+    @staticmethod
+    def from_dict(d: dict) -> "JointFriction":
+        """Build a friction element from its (schema-validated) JSON form."""
+        return JointFriction(d["name"], d["coordinate"], float(d.get("viscous", 0.0)), float(d.get("coulomb", 0.0)),
+                             float(d.get("smoothing", 0.05)))

@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import exudyn as exu
 import numpy as np
@@ -160,7 +161,7 @@ def joint_loads(plant: Plant, result: MixedResult, coordinates: list[str]) -> di
         c = desc.actuator(actuator).coordinate
         if c in out and c not in result.prescribed:
             out[c] += u
-    for m in desc.passive_moments:
+    for m in desc.passive_moments + desc.frictions:
         if m.coordinate in out:
             i = plant.index[m.coordinate]
             out[m.coordinate] += [m.moment(q, v) for q, v in zip(motion.q[:, i], motion.v[:, i])]
@@ -230,12 +231,15 @@ def _solver_settings(end_time: float, steps: int) -> exu.SimulationSettings:
 
 
 def forward_dynamics(plant: Plant, times: np.ndarray, loads: dict[str, np.ndarray], q0: np.ndarray,
-                     v0: np.ndarray, max_step: float = 1e-3) -> Motion:
+                     v0: np.ndarray, max_step: float = 1e-3,
+                     controller: Callable[[float, np.ndarray, np.ndarray], dict[str, float]] | None = None) -> Motion:
     """Integrate from the consistent state (q0, v0) over `times` (s) with actuator load samples.
 
     Loads are interpolated linearly between samples; the integrator takes equal
     steps of at most `max_step` (s); the motion at the sample times comes from
-    cubic Hermite interpolation of the steps.
+    cubic Hermite interpolation of the steps. A `controller` (t, q, q') -> loads by
+    actuator is sampled at the start of every step and held over it (a digital
+    controller at 1 / max_step Hz); its loads add to the sampled ones.
     """
     times = np.asarray(times, dtype=float)
     for name, u in loads.items():
@@ -246,8 +250,21 @@ def forward_dynamics(plant: Plant, times: np.ndarray, loads: dict[str, np.ndarra
     steps = max(1, int(np.ceil(span / max_step)))
     plant.set_state(q0, v0, exu.ConfigurationType.Initial)
     t0 = float(times[0])
-    plant.set_load_functions({k: (lambda t, u=np.asarray(u, float): float(np.interp(t + t0, times, u)))
+    plant.set_load_functions({k: (lambda t, held, u=np.asarray(u, float): float(np.interp(t + t0, times, u)) + held)
                               for k, u in loads.items()})
+    plant.set_loads({})
+    if controller is not None:
+        data = plant.mbs.systemData
+
+        h = span / steps
+
+        def sample(mbs, t):
+            # Exudyn passes the step's end time; the state is still the step's start
+            plant.set_loads(controller(t + t0 - h, np.asarray(data.GetODE2Coordinates()),
+                                       np.asarray(data.GetODE2Coordinates_t())))
+            return True
+
+        plant.mbs.SetPreStepUserFunction(sample)
     try:
         with quiet():
             plant.mbs.SolveDynamic(_solver_settings(span, steps), solverType=exu.DynamicSolverType.GeneralizedAlpha)
@@ -259,6 +276,9 @@ def forward_dynamics(plant: Plant, times: np.ndarray, loads: dict[str, np.ndarra
                             "converge (has the linkage reached a dead centre or left its coordinate ranges?)") from None
     finally:
         plant.set_load_functions(None)
+        plant.set_loads({})
+        if controller is not None:
+            plant.mbs.SetPreStepUserFunction(0)
     t = Q[:, 0] + t0
     _, keep = np.unique(t, return_index=True)
     check_ranges(plant, t, Q[:, 1:], "forward dynamics")

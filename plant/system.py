@@ -171,10 +171,10 @@ class Plant:
             rows.append((f"{self.coordinates[i].name}.locked", obj, 0))
         self.loads = {a.name: mbs.AddLoad(LoadCoordinate(markerNumber=self._coordinate_markers[self.index[a.coordinate]],
                                                          load=0.0)) for a in desc.actuators}
-        for m in desc.passive_moments:
+        for m in desc.passive_moments + desc.frictions:  # state-dependent loads: moment(q, q')
             i = self.index[m.coordinate]
             mbs.AddLoad(LoadCoordinate(markerNumber=self._coordinate_markers[i], load=0.0,
-                                       loadUserFunction=self._passive_moment_function(m, i)))
+                                       loadUserFunction=self._state_load_function(m, i)))
         self._outputs = {}
         for o in desc.outputs:
             if o.kind == "position":
@@ -192,8 +192,8 @@ class Plant:
             self._solver.InitializeSolver(self.mbs, self.settings)
         self.n_ae = self._solver.GetAEsize()
 
-    def _passive_moment_function(self, moment, i: int):
-        """Exudyn load user function of a passive joint moment on coordinate i (N·m)."""
+    def _state_load_function(self, moment, i: int):
+        """Exudyn load user function of a state-dependent moment (passive moment, friction) on coordinate i."""
         node, current = self.node, exu.ConfigurationType.Current
 
         def load(mbs, t, value):
@@ -243,11 +243,12 @@ class Plant:
         for name, load in self.loads.items():
             self.mbs.SetLoadParameter(load, "load", float(loads.get(name, 0.0)))
 
-    def set_load_functions(self, functions: dict[str, Callable[[float], float]] | None) -> None:
-        """Time-dependent actuator loads u(t) (N·m or N); None removes all user functions."""
+    def set_load_functions(self, functions: dict[str, Callable[[float, float], float]] | None) -> None:
+        """Time-dependent actuator loads u(t, held) (N·m or N), `held` being the load set by
+        :meth:`set_loads`; None removes all user functions."""
         for name, load in self.loads.items():
             f = (functions or {}).get(name)
-            self.mbs.SetLoadParameter(load, "loadUserFunction", 0 if f is None else (lambda mbs, t, l, f=f: f(t)))
+            self.mbs.SetLoadParameter(load, "loadUserFunction", 0 if f is None else (lambda mbs, t, l, f=f: f(t, l)))
 
     def recorded_motion(self) -> tuple[np.ndarray, np.ndarray]:
         """Coordinates and rates recorded by the last simulation: rows (t, values...)."""

@@ -1,0 +1,118 @@
+"""Kinarm (Dexterit-E) c3d exports, read and written with ezc3d.
+
+Analog channels carry Dexterit-E labels (``Right_L1Ang``, ``Right_M1TorCMD`` …, SI
+units); the robot's parameters are the groups ``RIGHT_KINARM`` / ``LEFT_KINARM``
+(``L1_M`` … ``MOTOR2_I``) and ``CALIBRATION`` (``RIGHT_L1``, ``RIGHT_L2``). The group
+``ARMROBOT`` holds what armrobot adds: condition, target, segment and a
+``SYNTHETIC`` flag with a description of how the data were made.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from armrobot.errors import OutputExistsError, TrialError
+
+from .trial import Trial, infer_side
+
+ROBOT_PARAMETERS = tuple(f"L{i}_{k}" for i in (1, 2, 3, 4) for k in ("M", "I", "C_AXIAL", "C_ANTERIOR")) + (
+    "L3_L", "L2_L5_ANGLE", "MOTOR1_I", "MOTOR2_I")
+
+
+def _value(group: dict, name: str):
+    v = group[name]["value"]
+    return v[0] if isinstance(v, (list, np.ndarray)) and len(v) else v
+
+
+def read(path: str | Path, side: str | None = None) -> Trial:
+    """Read a Kinarm c3d export; the side is inferred from the channels unless given."""
+    import ezc3d
+
+    path = Path(path)
+    if not path.is_file():
+        raise TrialError(f"{path}: no such file")
+    try:
+        c = ezc3d.c3d(str(path))
+        params = c["parameters"]
+        labels = [str(x).strip() for x in params["ANALOG"]["LABELS"]["value"]]
+        rate = float(params["ANALOG"]["RATE"]["value"][0])
+        analogs = np.asarray(c["data"]["analogs"], dtype=float)
+    except Exception as e:  # ezc3d raises plain RuntimeError / IndexError on damaged files
+        raise TrialError(f"{path}: not a readable c3d file ({type(e).__name__}: {e})") from None
+    if analogs.ndim != 3 or analogs.shape[1] != len(labels) or analogs.shape[2] < 2 or rate <= 0:
+        raise TrialError(f"{path}: c3d analog data do not match its {len(labels)} labels or rate {rate:g} Hz")
+    channels = {label: analogs[0, i] for i, label in enumerate(labels)}
+    side = side or infer_side(channels, str(path))
+    meta: dict = {}
+    group = f"{side.upper()}_KINARM"
+    if group in params:
+        g = params[group]
+        missing = [k for k in ROBOT_PARAMETERS if k not in g]
+        if missing:
+            raise TrialError(f"{path}: parameter group {group} lacks {missing}")
+        robot = {k: float(_value(g, k)) for k in ROBOT_PARAMETERS}
+        cal = params["CALIBRATION"] if "CALIBRATION" in params else {}
+        for k in ("L1", "L2"):
+            key = f"{side.upper()}_{k}"
+            if key not in cal:
+                raise TrialError(f"{path}: parameter CALIBRATION:{key} is missing")
+            robot[k] = float(_value(cal, key))
+        meta["robot_parameters"] = robot
+    extra = {}
+    if "ARMROBOT" in params:
+        g = params["ARMROBOT"]
+        extra = {k: g[k]["value"] for k in g if k not in ("__METADATA__",)}
+        meta["armrobot"] = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in extra.items()}
+
+    def number(key):
+        v = extra.get(key)
+        return None if v is None or len(v) == 0 or int(v[0]) < 0 else int(v[0])
+
+    seg = extra.get("SEGMENT")
+    segment = str(seg[0]).strip() if seg is not None and len(seg) and str(seg[0]).strip() else None
+    time = np.arange(analogs.shape[2]) / rate
+    return Trial(time, channels, str(path), side, meta, number("CONDITION"), number("TARGET"), segment)
+
+
+def write(path: str | Path, trial: Trial, force: bool = False, description: str = "") -> None:
+    """Write `trial` as a Kinarm-style c3d; its robot parameters and armrobot metadata go along."""
+    import ezc3d
+
+    path = Path(path)
+    if path.suffix != ".c3d":
+        raise TrialError(f"{path}: a c3d file name must end with .c3d")
+    if path.exists() and not force:
+        raise OutputExistsError(f"{path}: exists; use --force to overwrite")
+    steps = np.diff(trial.time)
+    if np.abs(steps - steps.mean()).max() > 1e-9 * max(1.0, trial.time[-1]):
+        raise TrialError(f"{trial.source}: c3d needs uniformly sampled time")
+    c = ezc3d.c3d()
+    labels = list(trial.channels)
+    rate = 1.0 / float(steps.mean())
+    c["parameters"]["POINT"]["RATE"]["value"] = [rate]
+    c["parameters"]["POINT"]["LABELS"]["value"] = []
+    c["parameters"]["ANALOG"]["LABELS"]["value"] = labels
+    c["parameters"]["ANALOG"]["RATE"]["value"] = [rate]
+    c["data"]["points"] = np.zeros((4, 0, trial.time.size))
+    c["data"]["analogs"] = np.array([[trial.channels[k] for k in labels]], dtype=float)
+    robot = trial.metadata.get("robot_parameters")
+    if robot:
+        group = f"{trial.side.upper()}_KINARM"
+        for k in ROBOT_PARAMETERS:
+            c.add_parameter(group, k, [float(robot[k])])
+        c.add_parameter(group, "VERSION", "KINARM_EXO")
+        for k in ("L1", "L2"):
+            c.add_parameter("CALIBRATION", f"{trial.side.upper()}_{k}", [float(robot[k])])
+    c.add_parameter("ARMROBOT", "CONDITION", [float(trial.condition if trial.condition is not None else -1)])
+    c.add_parameter("ARMROBOT", "TARGET", [float(trial.target if trial.target is not None else -1)])
+    c.add_parameter("ARMROBOT", "SEGMENT", trial.segment or " ")
+    synthetic = trial.metadata.get("armrobot", {}).get("SYNTHETIC")
+    if synthetic:
+        c.add_parameter("ARMROBOT", "SYNTHETIC", [str(x) for x in synthetic] if isinstance(synthetic, list) else str(synthetic))
+    if description:
+        c.add_parameter("ARMROBOT", "DESCRIPTION", description)
+    tmp = path.with_name(path.stem + ".part.c3d")
+    c.write(str(tmp))
+    tmp.replace(path)
