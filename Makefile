@@ -16,11 +16,11 @@ $(STAMP): $(BIN)/python pyproject.toml
 
 venv: $(STAMP)
 
-# Main job on the bundled data: DOF audit of every bundled model, then one
-# inverse -> forward round trip of a generated reach per robot model.
+# Main job on the bundled data: the DOF audit of every bundled model, then the
+# study's verification and validation over the 96 bundled (synthetic) trials.
 run: venv
 	$(BIN)/armrobot dof --all
-	$(BIN)/armrobot roundtrip --all
+	$(BIN)/armrobot verify --jobs 2 --out out/verify --force
 
 test: venv
 	$(BIN)/python -m pytest -q

@@ -83,8 +83,7 @@ def cmd_inverse(args) -> int:
     trial = csvfile.read(args.trial, args.side)
     angles, rates, accelerations = _angles(trial, args.convention)
     plant = _plant(desc)
-    result, torques = motor_torques(plant, trial.time, angles, rates if accelerations else None,
-                                    accelerations if rates else None, args.cutoff)
+    result, torques = motor_torques(plant, trial.time, angles, rates, accelerations, args.cutoff)
     recorded = torques_from_kinarm({k: torques[k] for k in ("motor1", "motor2")}, args.convention)
     columns = {"time": trial.time}
     columns.update({f"{name}_torque": value for name, value in recorded.items()})
@@ -131,6 +130,8 @@ def cmd_roundtrip(args) -> int:
 
     targets = [(n, args.side) for n in library.names()] if args.all or not args.model else [(args.model, args.side)]
     targets = [(n, s) for n, s in targets if n != "arm"]
+    if not targets:
+        raise ArmrobotError("roundtrip: the arm alone has no robot motors; use a robot or ROBOT+arm model")
     worst = 0.0
     for name, side in targets:
         desc = _model(args, name, side)
@@ -150,6 +151,72 @@ def cmd_roundtrip(args) -> int:
               f"RMSE L1Ang {errs['L1Ang']:.2e} deg, L2Ang {errs['L2Ang']:.2e} deg; "
               f"peak |T1| {np.abs(torques['motor1']).max():.3f} N·m, |T2| {np.abs(torques['motor2']).max():.3f} N·m")
     return 0 if worst <= args.tolerance else 1
+
+
+def _evaluate(job):
+    from armrobot.plant.verification import evaluate
+
+    path, model, as_condition, conditions = job
+    return evaluate(path, model, as_condition, conditions)
+
+
+def cmd_verify(args) -> int:
+    """Replay trials through the study's chains; print Tables 4 and 5; write trials.csv, summary.json, figures."""
+    from multiprocessing import get_context
+
+    from tqdm import tqdm
+
+    from armrobot.data.files import trial_files
+    from armrobot.plant import report
+    from armrobot.plant.synthetic import bundled_dir
+    from armrobot.plant.verification import summarise
+
+    conditions = tuple(int(c) for c in args.conditions.split(","))
+    if not set(conditions) <= {1, 2, 3, 4}:
+        raise ArmrobotError(f"--conditions: expected numbers from 1 to 4, got {args.conditions!r}")
+    files = trial_files(args.paths or [bundled_dir()])
+    if not files:
+        raise ArmrobotError(f"no trial files (.c3d, .csv, .mot, .sto) in {', '.join(map(str, args.paths))}")
+    out = Path(args.out)
+    targets = [out / n for n in ("trials.csv", "summary.json")]
+    if any(t.exists() for t in targets) and not args.force:
+        raise ArmrobotError(f"{out}: holds results of an earlier run; use --force to overwrite")
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(str(f), args.model, args.as_condition, conditions) for f in files]
+    bar = dict(total=len(jobs), unit="trial", desc="verify", disable=None)
+    if args.jobs > 1:
+        with get_context("spawn").Pool(args.jobs) as pool:
+            results = list(tqdm(pool.imap(_evaluate, jobs), **bar))
+    else:
+        results = [_evaluate(j) for j in tqdm(jobs, **bar)]
+    results = [r for r in results if r is not None]
+    failed = [r for r in results if r.error]
+    good = [r for r in results if not r.error]
+    summary = summarise(good)
+    print()
+    for section in ("verification", "validation"):
+        if summary[section]:
+            print("\n".join(report.table(summary, section)))
+            print()
+    report.write_trials_csv(targets[0], good)
+    report.write_summary(targets[1], summary)
+    figures = report.figures(out, good)
+    view = report.top_view(out, good)
+    print(f"{len(good)} trial(s) evaluated; wrote {targets[0]}, {targets[1]} and {len(figures) + bool(view)} figure(s) in {out}")
+    for r in failed:
+        print(f"armrobot: error: {r.error}", file=sys.stderr)
+    return 2 if failed else 0
+
+
+def cmd_generate_data(args) -> int:
+    from tqdm import tqdm
+
+    from armrobot.plant.synthetic import bundled_dir, generate
+
+    out = Path(args.out) if args.out else bundled_dir()
+    written = generate(out, args.force, progress=lambda xs: tqdm(xs, unit="trial", desc="generate", disable=None))
+    print(f"wrote {len(written)} synthetic trials to {out}")
+    return 0
 
 
 def cmd_draw(args) -> int:
@@ -227,6 +294,21 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--cutoff", type=float, default=20.0)
     s.add_argument("--tolerance", type=float, default=1e-3, help="RMSE (deg) above which the exit status is 1")
     s.set_defaults(func=cmd_roundtrip)
+
+    s = sub.add_parser("verify", help="replay trials through the study's chains; Tables 4 and 5, figures")
+    s.add_argument("paths", nargs="*", help="trial files or folders (.c3d, .csv, .mot, .sto); default: the bundled set")
+    s.add_argument("--conditions", default="1,2,3,4", help="conditions to run, e.g. 1,2")
+    s.add_argument("--as-condition", type=int, choices=(1, 2, 3, 4), help="condition of files that do not say it")
+    s.add_argument("--model", default="kinarm-exo", help="robot for files without robot parameters")
+    s.add_argument("--jobs", type=int, default=1, help="parallel processes")
+    s.add_argument("--out", default="out/verify", help="folder for trials.csv, summary.json and figures")
+    s.add_argument("--force", action="store_true", help="overwrite the results of an earlier run in --out")
+    s.set_defaults(func=cmd_verify)
+
+    s = sub.add_parser("generate-data", help="rebuild the bundled synthetic data set (bit for bit)")
+    s.add_argument("--out", help="folder (default: the bundled data folder of the package)")
+    s.add_argument("--force", action="store_true", help="overwrite existing trial files")
+    s.set_defaults(func=cmd_generate_data)
 
     for name, help_text, func in (("draw", "labelled top view of a model's linkage (PNG)", cmd_draw),
                                   ("describe", "write a model's description as JSON", cmd_describe)):

@@ -26,6 +26,24 @@ def _value(group: dict, name: str):
     return v[0] if isinstance(v, (list, np.ndarray)) and len(v) else v
 
 
+def declared_frames(path: Path) -> int | None:
+    """Frame count the c3d header declares (first and last frame, words 4–5), or None if unreadable.
+
+    ezc3d reads a truncated file without complaint and fixes up its header in
+    memory, so the raw header is read here to tell a truncated file from a short one.
+    """
+    import struct
+
+    raw = path.read_bytes()[:512]
+    if len(raw) < 12:
+        return None
+    block = raw[0]
+    params = path.read_bytes()[(block - 1) * 512:(block - 1) * 512 + 4] if block >= 1 else b""
+    big_endian = len(params) == 4 and params[3] == 86  # 84 Intel, 85 DEC, 86 MIPS
+    first, last = struct.unpack(">HH" if big_endian else "<HH", raw[6:10])
+    return last - first + 1 if last >= first else None
+
+
 def read(path: str | Path, side: str | None = None) -> Trial:
     """Read a Kinarm c3d export; the side is inferred from the channels unless given."""
     import ezc3d
@@ -43,6 +61,12 @@ def read(path: str | Path, side: str | None = None) -> Trial:
         raise TrialError(f"{path}: not a readable c3d file ({type(e).__name__}: {e})") from None
     if analogs.ndim != 3 or analogs.shape[1] != len(labels) or analogs.shape[2] < 2 or rate <= 0:
         raise TrialError(f"{path}: c3d analog data do not match its {len(labels)} labels or rate {rate:g} Hz")
+    declared = declared_frames(path)
+    point_rate = float(params["POINT"]["RATE"]["value"][0]) if len(params["POINT"]["RATE"]["value"]) else rate
+    per_frame = max(1, int(round(rate / point_rate))) if point_rate > 0 else 1
+    if declared is not None and declared * per_frame != analogs.shape[2]:
+        raise TrialError(f"{path}: truncated c3d: the header declares {declared * per_frame} analog samples, "
+                         f"the file holds {analogs.shape[2]}")
     channels = {label: analogs[0, i] for i, label in enumerate(labels)}
     side = side or infer_side(channels, str(path))
     meta: dict = {}

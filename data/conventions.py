@@ -68,3 +68,15 @@ def torques_to_kinarm(torques: dict, convention: str) -> dict:
 def torques_from_kinarm(torques: dict, convention: str) -> dict:
     """Inverse of :func:`torques_to_kinarm`."""
     return _convert(torques, TORQUE_KEYS, np.linalg.inv(_TORQUES), convention)
+
+
+def joint_angles(l1, l2, side: str = "right") -> tuple[np.ndarray, np.ndarray]:
+    """Kinarm shoulder and elbow angles (rad) from L1Ang, L2Ang; the left side is mirrored."""
+    sign, offset = (1.0, 0.0) if side == "right" else (-1.0, np.pi)
+    return sign * (np.asarray(l1) - offset), sign * (np.asarray(l2) - np.asarray(l1))
+
+
+def joint_torques(t1, t2, side: str = "right") -> tuple[np.ndarray, np.ndarray]:
+    """Kinarm joint torques TSHO = T1 - T2, TELB = T2 (N·m), negated on the left side."""
+    sign = 1.0 if side == "right" else -1.0
+    return sign * (np.asarray(t1) - np.asarray(t2)), sign * np.asarray(t2)

@@ -52,9 +52,14 @@ def write(path: str | Path, columns: dict[str, np.ndarray], force: bool = False)
         raise OutputExistsError(f"{path}: exists; use --force to overwrite")
     names = list(columns)
     table = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
+    if path.is_dir():
+        raise OutputExistsError(f"{path}: is a folder, not a file name")
     tmp = path.with_name(path.name + ".part")
-    with tmp.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(names)
-        w.writerows([[repr(float(x)) for x in row] for row in table])
-    tmp.replace(path)
+    try:
+        with tmp.open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(names)
+            w.writerows([[repr(float(x)) for x in row] for row in table])
+        tmp.replace(path)
+    except OSError as e:
+        raise TrialError(f"{path}: cannot write: {e.strerror}") from None

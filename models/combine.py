@@ -34,8 +34,11 @@ def prefixed(desc: ModelDescription, prefix: str) -> ModelDescription:
 
     joints = tuple(replace(j, name=n(j.name), parent=n(j.parent), child=n(j.child),
                            coordinates=tuple(replace(c, name=n(c.name)) for c in j.coordinates)) for j in desc.joints)
-    outputs = tuple(replace(o, name=n(o.name), body=n(o.body), terms={n(k): v for k, v in o.terms.items()})
-                    for o in desc.outputs)
+    def rename(outputs):
+        return tuple(replace(o, name=n(o.name), body=n(o.body), terms={n(k): v for k, v in o.terms.items()})
+                     for o in outputs)
+
+    outputs = rename(desc.outputs)
     return replace(
         desc, name=f"{prefix}:{desc.name}", bodies=tuple(replace(b, name=n(b.name)) for b in desc.bodies),
         joints=joints,
@@ -44,7 +47,8 @@ def prefixed(desc: ModelDescription, prefix: str) -> ModelDescription:
                         for a in desc.actuators),
         passive_moments=tuple(replace(m, name=n(m.name), coordinate=n(m.coordinate)) for m in desc.passive_moments),
         frictions=tuple(replace(f, name=n(f.name), coordinate=n(f.coordinate)) for f in desc.frictions),
-        outputs=outputs, independent_coordinates=tuple(n(c) for c in desc.independent_coordinates))
+        outputs=outputs, branch_checks=rename(desc.branch_checks),
+        independent_coordinates=tuple(n(c) for c in desc.independent_coordinates))
 
 
 @dataclass(frozen=True)
@@ -171,7 +175,8 @@ def couple(robot: ModelDescription, arm: ModelDescription, locks: dict[str, floa
         bodies=r.bodies + a.bodies, joints=r.joints + a.joints, constraints=r.constraints + a.constraints + (weld,),
         actuators=r.actuators + a.actuators, passive_moments=r.passive_moments + a.passive_moments,
         frictions=r.frictions + a.frictions,
-        outputs=r.outputs + a.outputs, independent_coordinates=r.independent_coordinates,
+        outputs=r.outputs + a.outputs, branch_checks=r.branch_checks + a.branch_checks,
+        independent_coordinates=r.independent_coordinates,
         gravity=robot.gravity, assembly_tolerance=robot.assembly_tolerance,
         metadata={"robot": robot.metadata, "arm": arm.metadata, "coupling": report.to_dict()})
     check_references(desc, desc.name)

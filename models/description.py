@@ -15,6 +15,7 @@ from importlib import resources
 from pathlib import Path
 
 import jsonschema
+import numpy as np
 
 from armrobot.errors import DescriptionError, OutputExistsError
 
@@ -40,6 +41,9 @@ class ModelDescription:
     passive_moments: tuple[PassiveMoment, ...] = ()
     frictions: tuple[JointFriction, ...] = ()
     outputs: tuple[Output, ...] = ()
+    # angle maps that are zero (mod 2π) on the intended branch of the loops, e.g. a
+    # parallelogram copying an angle; assembly rejects solutions that break one
+    branch_checks: tuple[Output, ...] = ()
     independent_coordinates: tuple[str, ...] = ()
     gravity: Vector3 = (0.0, -9.81, 0.0)
     assembly_tolerance: float = 1e-10
@@ -104,6 +108,7 @@ class ModelDescription:
             "passive_moments": [m.to_dict() for m in self.passive_moments],
             "frictions": [f.to_dict() for f in self.frictions],
             "outputs": [o.to_dict() for o in self.outputs],
+            "branch_checks": [o.to_dict() for o in self.branch_checks],
         }
 
 
@@ -139,6 +144,7 @@ def from_dict(d: dict, source: str = "<description>") -> ModelDescription:
         passive_moments=tuple(PassiveMoment.from_dict(m) for m in d.get("passive_moments", [])),
         frictions=tuple(JointFriction.from_dict(f) for f in d.get("frictions", [])),
         outputs=tuple(Output.from_dict(o) for o in d.get("outputs", [])),
+        branch_checks=tuple(Output.from_dict({**o, "kind": "angle"}) for o in d.get("branch_checks", [])),
         independent_coordinates=tuple(d.get("independent_coordinates", [])),
         gravity=as_vector3(d.get("gravity", (0.0, -9.81, 0.0))),
         assembly_tolerance=float(d.get("assembly_tolerance", 1e-10)),
@@ -155,6 +161,28 @@ def check_references(desc: ModelDescription, source: str = "<description>") -> N
         raise DescriptionError(f"{source}: field {field_name}: {msg}")
 
     bodies = [b.name for b in desc.bodies]
+    for i, b in enumerate(desc.bodies):
+        if not np.isfinite(b.mass) or b.mass < 0:
+            fail(f"bodies[{i}].mass", f"must be a finite number >= 0, got {b.mass!r}")
+        I = b.I
+        if not np.all(np.isfinite(I)) or np.abs(I - I.T).max() > 1e-12 * max(1.0, np.abs(I).max()) \
+                or np.linalg.eigvalsh((I + I.T) / 2).min() < -1e-12:
+            fail(f"bodies[{i}].inertia", "must be a finite, symmetric, positive semi-definite matrix")
+        for name, f in b.frames.items():
+            _check_frame(f, f"bodies[{i}].frames.{name}", fail)
+    if not np.all(np.isfinite(desc.gravity)):
+        fail("gravity", "must be finite")
+    for i, j in enumerate(desc.joints):
+        _check_frame(j.parent_frame, f"joints[{i}].parent_frame", fail)
+        _check_frame(j.child_frame, f"joints[{i}].child_frame", fail)
+        for k, c in enumerate(j.coordinates):
+            if np.linalg.norm(c.axis) < 1e-9 or not np.all(np.isfinite(c.axis)):
+                fail(f"joints[{i}].coordinates[{k}].axis", "must be a finite, non-zero vector")
+            if c.range is not None and not c.range[0] < c.range[1]:
+                fail(f"joints[{i}].coordinates[{k}].range", f"lower bound must be below the upper, got {list(c.range)}")
+    for i, c in enumerate(desc.constraints):
+        _check_frame(c.frame_a, f"constraints[{i}].frame_a", fail)
+        _check_frame(c.frame_b, f"constraints[{i}].frame_b", fail)
     for kind, names in (("bodies", bodies), ("joints", [j.name for j in desc.joints]),
                         ("constraints", [c.name for c in desc.constraints]),
                         ("coordinates", [c.name for c in desc.coordinates]),
@@ -200,6 +228,10 @@ def check_references(desc: ModelDescription, source: str = "<description>") -> N
         for t in o.terms:
             if o.kind != "position" and t not in pool:
                 fail(f"outputs[{i}].terms", f"unknown {'actuator' if o.kind == 'torque' else 'coordinate'} {t!r}")
+    for i, o in enumerate(desc.branch_checks):
+        for t in o.terms:
+            if t not in coords:
+                fail(f"branch_checks[{i}].terms", f"unknown coordinate {t!r}")
     for n in desc.independent_coordinates:
         if n not in coords:
             fail("independent_coordinates", f"unknown coordinate {n!r}")
@@ -218,6 +250,14 @@ def read_json_object(path: str | Path) -> dict:
     if not isinstance(d, dict):
         raise DescriptionError(f"{path}: field (top level): expected a JSON object")
     return d
+
+
+def _check_frame(frame, where: str, fail) -> None:
+    R = frame.R
+    if not np.all(np.isfinite(frame.p)) or not np.all(np.isfinite(R)):
+        fail(where, "must be finite")
+    if np.abs(R.T @ R - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0:
+        fail(f"{where}.rotation", "must be a proper rotation matrix (orthonormal, determinant +1)")
 
 
 def load(path: str | Path) -> ModelDescription:

@@ -23,8 +23,9 @@ def _plane(p: np.ndarray) -> tuple[float, float]:
 
 
 def draw(desc: ModelDescription, values: dict[str, float], path: str | Path, force: bool = False,
-         title: str | None = None) -> None:
-    """Write a PNG top view of `desc` at coordinate `values` (rad, m) to `path`."""
+         title: str | None = None, ghost: dict[str, float] | None = None) -> None:
+    """Write a PNG top view of `desc` at coordinate `values` (rad, m) to `path`;
+    `ghost` draws a second pose (e.g. the start of a reach) faintly beneath."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -36,6 +37,12 @@ def draw(desc: ModelDescription, values: dict[str, float], path: str | Path, for
     poses = body_poses(desc, values)
     fig, ax = plt.subplots(figsize=(8, 8))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    if ghost is not None:
+        faint = body_poses(desc, ghost)
+        for body in desc.bodies:
+            for line in body.visual:
+                pts = np.array([_plane(point_in_ground(faint, body.name, p)) for p in line])
+                ax.plot(pts[:, 0], pts[:, 1], "-", lw=3, color="0.75", solid_capstyle="round", zorder=0)
     for k, body in enumerate(desc.bodies):
         for line in body.visual:
             pts = np.array([_plane(point_in_ground(poses, body.name, p)) for p in line])
@@ -69,6 +76,8 @@ def draw(desc: ModelDescription, values: dict[str, float], path: str | Path, for
                plt.Line2D([], [], ls="", marker="s", mfc="white", mec="black", label="cylindrical joint"),
                plt.Line2D([], [], ls="", marker="x", mew=2.5, color="crimson", label="loop (point) constraint"),
                plt.Line2D([], [], ls="", marker="*", color="darkgreen", label="hand / hand rest")]
+    if ghost is not None:
+        handles.append(plt.Line2D([], [], lw=3, color="0.75", label="start pose"))
     ax.legend(handles=handles, loc="upper left", fontsize=8)
     ax.margins(0.12)
     ax.set_aspect("equal")

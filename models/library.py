@@ -8,6 +8,7 @@ from typing import Callable
 from armrobot.errors import DescriptionError
 
 from . import description
+from .description import from_dict
 from .description import ModelDescription
 from .mirror import mirror
 from .arms import mobl_arms
@@ -28,13 +29,20 @@ def names(robots_only: bool = False) -> list[str]:
 
 def coupled(robot: str, side: str = "right", parameters: str | Path | dict | None = None,
             subject: Subject | None = None, passive_moments: bool = False) -> ModelDescription:
-    """Robot `robot` fitted to `subject`'s upper-arm and hand-rest lengths and coupled to the subject's arm."""
+    """Robot `robot` coupled to `subject`'s arm.
+
+    Without `parameters` the bundled robot is fitted to the subject's upper-arm and
+    hand-rest lengths (as a Kinarm calibration would); a given parameter set is used as
+    it is, and the coupling reports any misalignment of the axes it leaves.
+    """
     module = ROBOTS[robot]
     arm = mobl_arms.build(subject, passive_moments)
     lengths = arm.metadata["subject"]["lengths"]
-    base = parameters if isinstance(parameters, dict) else (
-        bundled(module.DEFAULT_PARAMETERS) if parameters is None else description.read_json_object(parameters))
-    robot_desc = module.build(module.fit(base, lengths["upper_arm"], lengths["forearm"] + lengths["hand"]))
+    if parameters is None:
+        fitted = module.fit(bundled(module.DEFAULT_PARAMETERS), lengths["upper_arm"], lengths["forearm"] + lengths["hand"])
+        robot_desc = module.build(fitted)
+    else:
+        robot_desc = module.build(parameters)
     if side != robot_desc.side:
         robot_desc, arm = mirror(robot_desc), mirror(arm)
     return couple(robot_desc, arm)[0]
@@ -50,7 +58,7 @@ def model(name: str, side: str = "right", parameters: str | Path | dict | None =
     if side not in SIDES:
         raise DescriptionError(f"side must be one of {SIDES}, got {side!r}")
     if name.endswith(COUPLED) and name[: -len(COUPLED)] in ROBOTS:
-        return coupled(name[: -len(COUPLED)], side, parameters, subject, passive_moments)
+        return _validated(coupled(name[: -len(COUPLED)], side, parameters, subject, passive_moments))
     if name == mobl_arms.NAME:
         desc = mobl_arms.build(subject, passive_moments)
     elif name in ROBOTS:
@@ -61,4 +69,10 @@ def model(name: str, side: str = "right", parameters: str | Path | dict | None =
         desc = description.load(name)
     else:
         raise DescriptionError(f"unknown model {name!r}; bundled models: {', '.join(names())}")
-    return desc if desc.side == side else mirror(desc)
+    return _validated(desc if desc.side == side else mirror(desc))
+
+
+def _validated(desc: ModelDescription) -> ModelDescription:
+    """Builders construct descriptions directly; pass them through the schema and checks too."""
+    checked = from_dict(desc.to_dict(), desc.name)
+    return checked if not desc.source else desc

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from armrobot.errors import AssemblyError
+from armrobot.models.sensors import angle_value
 
 from .system import Plant
 
@@ -122,6 +123,12 @@ class Assembler:
             angle = self.plant.constraint_errors(q, name)[1]
             if angle > self.ORIENTATION_TOLERANCE:
                 return f"weld {name!r} turned by {angle:.3g} rad"
+        values = dict(zip(self.plant.names, q))
+        for check in self.plant.description.branch_checks:
+            off = angle_value(check, values)
+            off = float(np.arctan2(np.sin(off), np.cos(off)))
+            if abs(off) > self.BRANCH_TOLERANCE:
+                return f"branch check {check.name!r} off by {off:.3g} rad (a loop folded onto its other branch)"
         for i, c in enumerate(self.plant.coordinates):
             if c.range is not None and not c.range[0] - 1e-9 <= q[i] <= c.range[1] + 1e-9:
                 unit, scale = (" deg", 180 / np.pi) if c.kind == "rotation" else (" m", 1.0)
@@ -130,6 +137,7 @@ class Assembler:
         return None
 
     ORIENTATION_TOLERANCE = 1e-8  # rad; a converged weld is ~1e-12 off
+    BRANCH_TOLERANCE = 1e-6  # rad
     CONTINUATION_STEP = 0.1
 
     def _newton(self, values: np.ndarray, q: np.ndarray, max_iterations: int) -> tuple[np.ndarray, AssemblyReport]:

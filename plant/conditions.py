@@ -60,6 +60,11 @@ def _robot_angles(plant: Plant, motion: Motion) -> dict[str, np.ndarray]:
     return {k[len(pre):]: v for k, v in out.items()}
 
 
+def _unprefixed(plant: Plant, values: dict) -> dict:
+    pre = channels.robot_prefix(plant.description)
+    return {k[len(pre):] if pre and k.startswith(pre) else k: v for k, v in values.items()}
+
+
 def _motor_actuators(plant: Plant, coordinates: list[str]) -> list[str]:
     by_coordinate = {a.coordinate: a.name for a in plant.description.actuators}
     return [by_coordinate[c] for c in coordinates]
@@ -79,7 +84,7 @@ def robot_chain(plant: Plant, time: np.ndarray, angles: dict[str, np.ndarray], c
     torques = dict(zip(motors, mixed.loads.T))
     motion = forward_dynamics(plant, time, {**torques, **(arm_loads or {})}, *_start(mixed.motion))
     return ChainResult(condition, time, angles, _robot_angles(plant, motion),
-                       robot_torques=channels.channel_torques(plant.description, torques),
+                       robot_torques=_unprefixed(plant, channels.channel_torques(plant.description, torques)),
                        steps=["robot angles -(mixed)-> robot torques", "robot torques -(forward)-> robot angles"])
 
 

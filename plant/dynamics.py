@@ -43,6 +43,13 @@ class Motion:
         return self.q[:, plant.index[name]]
 
 
+class _Only:
+    """A view of a plant with only some coordinates, for :func:`check_ranges`."""
+
+    def __init__(self, plant: Plant, coordinates):
+        self.description, self.coordinates = plant.description, coordinates
+
+
 def check_ranges(plant: Plant, times: np.ndarray, q: np.ndarray, what: str) -> None:
     """Raise if a coordinate with a documented range leaves it (e.g. towards a dead centre)."""
     for i, c in enumerate(plant.coordinates):
@@ -89,22 +96,29 @@ def prescribed_motion(plant: Plant, times: np.ndarray, values: dict[str, np.ndar
                       cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> Motion:
     """Full, loop-consistent motion from prescribed coordinate time series (rad or m).
 
-    Rates and accelerations that are given are used as they are; the others
-    come from the smoothing spline of :mod:`armrobot.plant.motion` (then the
-    smoothed values are used as well, so that the three stay consistent).
+    Rates and accelerations that are given are used as they are. Without rates,
+    rates and accelerations come from the smoothing spline of the values (and the
+    smoothed values are used, so that the three stay consistent); with rates but no
+    accelerations, the accelerations come from the spline of the rates.
     """
     names = list(values)
     assembler = Assembler(plant, names)
     times = np.asarray(times, dtype=float)
     P = np.column_stack([values[n] for n in names])
-    if rates is None or accelerations is None:
+    prescribed = [plant.coordinates[plant.index[n]] for n in names]
+    check_ranges(_Only(plant, prescribed), times, P, "prescribed motion")
+    rates, accelerations = rates or {}, accelerations or {}
+    if all(n in rates for n in names):
+        Pd = np.column_stack([rates[n] for n in names])
+        # given rates are used as they are; accelerations, unless given, by differentiating them
+        Pdd = (np.column_stack([accelerations[n] for n in names]) if all(n in accelerations for n in names)
+               else np.column_stack([differentiate(times, Pd[:, k], cutoff_hz)[1] for k in range(len(names))]))
+    else:
         smooth = [differentiate(times, P[:, k], cutoff_hz) for k in range(len(names))]
         P = np.column_stack([s[0] for s in smooth])
-        Pd = np.column_stack([rates[n] for n in names]) if rates else np.column_stack([s[1] for s in smooth])
-        Pdd = np.column_stack([accelerations[n] for n in names]) if accelerations else np.column_stack([s[2] for s in smooth])
-    else:
-        Pd = np.column_stack([rates[n] for n in names])
-        Pdd = np.column_stack([accelerations[n] for n in names])
+        Pd = np.column_stack([s[1] for s in smooth])
+        Pdd = (np.column_stack([accelerations[n] for n in names]) if all(n in accelerations for n in names)
+               else np.column_stack([s[2] for s in smooth]))
     N = times.size
     q, v, a = np.zeros((N, plant.n)), np.zeros((N, plant.n)), np.zeros((N, plant.n))
     guess = None

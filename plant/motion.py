@@ -16,6 +16,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import make_smoothing_spline
 
+from armrobot.errors import ArmrobotError
+
 DEFAULT_CUTOFF_HZ = 20.0
 
 
@@ -27,8 +29,12 @@ def smoothing_lambda(dt: float, cutoff_hz: float) -> float:
 def differentiate(times: np.ndarray, values: np.ndarray, cutoff_hz: float = DEFAULT_CUTOFF_HZ
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Smoothed values, first and second time derivatives of samples `values` at `times` (s)."""
+    if not (np.isfinite(cutoff_hz) and cutoff_hz > 0):
+        raise ArmrobotError(f"smoothing cut-off must be a positive number of Hz, got {cutoff_hz!r}")
     times = np.asarray(times, dtype=float)
     values = np.asarray(values, dtype=float)
+    if times.size < 5:
+        raise ArmrobotError(f"differentiating a record needs at least 5 samples, got {times.size}")
     dt = float(np.median(np.diff(times)))
     t_ext, v_ext = _extend(times, values, max(4, int(np.ceil(2.0 / (cutoff_hz * dt)))),
                            max(8, int(np.ceil(0.5 / (cutoff_hz * dt)))))

@@ -36,6 +36,7 @@ from ..constraints import LoopConstraint
 from ..description import ModelDescription, check_references
 from ..forces import Actuator
 from ..parts import Body
+from ..sensors import Output
 from . import params as P
 from .kinarm_exo_4link import kinarm_outputs
 from .planar import base_joint, link, pin, pivot, polar
@@ -128,6 +129,10 @@ def build(parameters: str | Path | dict | None = None) -> ModelDescription:
                    Actuator("motor2", "motor2", p["MOTOR2_I"], "M2Tor", "L2Ang")),
         outputs=kinarm_outputs("motor1", "motor2", 0.0, "elbow", "F1", F1.frames["hand_rest"].position),
         independent_coordinates=("motor1", "motor2"),
+        # each parallelogram copies its motor's angle; the folded (anti-parallelogram) branch does not
+        branch_checks=tuple(Output(f"{a}_follows_{b}", "angle", {a: 1.0, b: -1.0}) for a, b in (
+            ("shoulder", "motor1"), ("idler_u", "motor1"), ("idler_f", "motor2"), ("elbow_crank", "motor2"))) + (
+            Output("forearm_follows_motor2", "angle", {"shoulder": 1.0, "elbow": 1.0, "motor2": -1.0}),),
         metadata={"parameters": p, "source": "armrobot's detailed exoskeleton linkage (representative, not manufacturer data)"},
     )
     check_references(desc, NAME)

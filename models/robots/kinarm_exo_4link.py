@@ -95,6 +95,8 @@ def build(parameters: str | Path | dict | None = None) -> ModelDescription:
                    Actuator("motor2", "crank", p["MOTOR2_I"], "M2Tor", "L2Ang")),
         outputs=kinarm_outputs("shoulder", "crank", A, "elbow", "L2", L2.frames["hand_rest"].position),
         independent_coordinates=("shoulder", "crank"),
+        # the parallelogram turns the forearm with the crank; its folded branch does not
+        branch_checks=(Output("forearm_follows_crank", "angle", {"shoulder": 1.0, "elbow": 1.0, "crank": -1.0}, -A),),
         metadata={"parameters": p, "source": "Kinarm 4-link exoskeleton description",
                   "hand": "HandX/HandY: the hand rest, at L2 along L2 from the elbow (no pointer offset)"},
     )

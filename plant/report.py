@@ -1,0 +1,130 @@
+"""The report of a verification run: the study's Tables 4 and 5, trials.csv, summary.json, figures."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .verification import (JOINTS, STUDY_VALIDATION_R, STUDY_VALIDATION_RMSE_NM, STUDY_VERIFICATION_R,
+                           STUDY_VERIFICATION_RMSE_DEG, TrialResult)
+
+
+def _cell(stats: dict | None, metric: str, digits: int) -> str:
+    if not stats:
+        return "—"
+    m = stats[metric]
+    return f"{m['mean']:.{digits}f} ± {m['sd']:.{digits}f}"
+
+
+def table(summary: dict, section: str) -> list[str]:
+    """Table 4 (verification) or Table 5 (validation) in the study's layout, ours beside the study's."""
+    if section == "verification":
+        title = "Table 4 — verification: robot joint angles, simulated vs recorded input (mean ± SD over trials)"
+        unit, digits, study_rmse, study_r = "deg", 4, STUDY_VERIFICATION_RMSE_DEG, STUDY_VERIFICATION_R
+    else:
+        title = "Table 5 — validation: robot joint torques, mixed dynamics vs recorded CMD + FRC (mean ± SD)"
+        unit, digits, study_rmse, study_r = "N·m", 3, STUDY_VALIDATION_RMSE_NM, STUDY_VALIDATION_R
+    head = (f"{'cond':>4} {'joint':8} {'n':>3} {f'RMSE ({unit})':>22} {'study':>6} {'%RMSE':>16} "
+            f"{'R':>16} {'study R':>8}")
+    lines = [title, head, "-" * len(head)]
+    for c, row in sorted(summary.get(section, {}).items(), key=lambda kv: int(kv[0])):
+        for k, j in enumerate(JOINTS):
+            st = row[j]
+            ref = study_rmse.get(int(c))
+            lines.append(f"{c:>4} {j:8} {st['rmse']['n']:>3} {_cell(st, 'rmse', digits):>22} "
+                         f"{ref[k] if ref else float('nan'):>6.2f} {_cell(st, 'pct_rmse', 3):>16} "
+                         f"{_cell(st, 'r', 4):>16} {study_r[int(c)][k] if int(c) in study_r else float('nan'):>8.2f}")
+    return lines
+
+
+def write_trials_csv(path: Path, results: list[TrialResult]) -> None:
+    """One row per trial × kind × joint: file, condition, kind, joint, rmse, pct_rmse, r."""
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["file", "condition", "kind", "joint", "rmse", "pct_rmse", "r"])
+        for r in results:
+            if r.error is None:
+                for row in r.rows:
+                    w.writerow([Path(r.file).name, r.condition, row["kind"], row["joint"],
+                                repr(row["rmse"]), repr(row["pct_rmse"]), repr(row["r"])])
+
+
+def write_summary(path: Path, summary: dict) -> None:
+    """summary.json: mean and SD per section, condition, joint and metric (n alongside)."""
+    path.write_text(json.dumps(summary, indent=1) + "\n")
+
+
+def figures(out: Path, results: list[TrialResult]) -> list[Path]:
+    """Figures in the style of the study's Figs. 5–7: recorded solid, simulated dashed,
+    shoulder and elbow, out and in; one per condition for angles and per validation condition for torques."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    for kind, unit in (("angle", "deg"), ("torque", "N·m")):
+        for c in (1, 2, 3, 4):
+            chosen = {seg: next((r for r in results if r.error is None and r.condition == c and kind in r.series
+                                 and r.series.get("segment") == seg), None) for seg in ("out", "in")}
+            if not any(chosen.values()):
+                continue
+            fig, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
+            for col, seg in enumerate(("out", "in")):
+                r = chosen[seg]
+                for row, j in enumerate(JOINTS):
+                    ax = axes[row, col]
+                    if r is None:
+                        ax.set_visible(False)
+                        continue
+                    rec, sim = r.series[kind][j]
+                    ax.plot(r.series["time"], rec, "-", lw=2, label="recorded")
+                    ax.plot(r.series["time"], sim, "--", lw=1.5, label="simulated")
+                    ax.set_title(f"{j}, {seg} (target {r.series.get('target')})", fontsize=9)
+                    ax.set_ylabel(f"{j} {kind} ({unit})")
+                    ax.grid(alpha=0.3)
+            for ax in axes[-1]:
+                ax.set_xlabel("time (s)")
+            axes[0, 0].legend(fontsize=8)
+            what = "verification: joint angles" if kind == "angle" else "validation: joint torques"
+            fig.suptitle(f"Condition {c}, {what}")
+            fig.tight_layout()
+            path = out / f"condition{c}_{kind}s.png"
+            fig.savefig(path, dpi=100)
+            plt.close(fig)
+            written.append(path)
+    return written
+
+
+def top_view(out: Path, results: list[TrialResult]) -> Path | None:
+    """Top view of the linkage and arm at the start and the farthest point of a reach."""
+    from armrobot.data.files import read_trial
+    from armrobot.models.drawing import draw
+
+    from . import channels
+    from .assembly import Assembler
+    from .verification import plants_for
+
+    chosen = next((r for r in results if r.error is None and r.condition in (2, 3, 4)
+                   and r.series.get("segment") == "out"), None)
+    if chosen is None:
+        return None
+    trial = read_trial(chosen.file)
+    plant = plants_for(trial, chosen.condition, "kinarm-exo")
+    desc = plant.description
+    pre = channels.robot_prefix(desc)
+    l1, l2 = trial.side_channel("L1Ang"), trial.side_channel("L2Ang")
+    far = int(np.argmax(np.hypot(l1 - l1[0], l2 - l2[0])))
+    assembler = Assembler(plant, desc.independent_coordinates)
+    poses = []
+    for k in (0, far):
+        values = channels.coordinates_from_angles(desc, {pre + "L1Ang": l1[k], pre + "L2Ang": l2[k]})
+        q, _ = assembler.positions(np.array([values[n] for n in desc.independent_coordinates]))
+        poses.append(dict(zip(plant.names, q)))
+    path = out / "top_view.png"
+    draw(desc, poses[1], path, force=True, ghost=poses[0],
+         title=f"{Path(chosen.file).name}: start (grey) and farthest point, t = {trial.time[far]:.2f} s")
+    return path

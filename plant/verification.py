@@ -1,0 +1,134 @@
+"""The study's verification and validation pipeline over trials (its §3.3–3.4, Tables 4–5).
+
+Verification: the condition's simulation chain (:mod:`.conditions`) from the recorded
+robot angles back to simulated robot angles; joint angles compared in degrees.
+Validation (conditions 1, 2): the chain's mixed-dynamics robot torques against the
+recorded applied torques CMD + FRC (as Kinarm's analysis software adds them), as
+joint torques TSHO = T1 − T2, TELB = T2 in N·m. Metrics per trial and joint: RMSE,
+%RMSE (RMSE / range of the recorded signal in the trial, in %), Pearson R.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from armrobot.data.conventions import joint_angles, joint_torques
+from armrobot.data.files import read_trial
+from armrobot.data.trial import Trial
+from armrobot.errors import ArmrobotError, TrialError
+from armrobot.models import library
+from armrobot.models.arms.anthropometry import Subject, segment
+from armrobot.models.robots import kinarm_exo_4link
+
+from .conditions import CONDITIONS
+from .system import Plant
+
+JOINTS = ("shoulder", "elbow")
+# The study's Tables 4 and 5 (means over 24 trials; SPEC §1.6).
+STUDY_VERIFICATION_RMSE_DEG = {1: (0.06, 0.06), 2: (0.05, 0.09), 3: (0.10, 0.27), 4: (0.05, 0.09)}
+STUDY_VERIFICATION_R = {c: (1.00, 1.00) for c in (1, 2, 3, 4)}
+STUDY_VALIDATION_RMSE_NM = {1: (0.07, 0.05), 2: (0.50, 0.30)}
+STUDY_VALIDATION_R = {1: (0.99, 0.98), 2: (0.97, 0.92)}
+
+
+def metrics(recorded: np.ndarray, simulated: np.ndarray) -> tuple[float, float, float]:
+    """RMSE, %RMSE (of the recorded range) and Pearson R."""
+    recorded, simulated = np.asarray(recorded, float), np.asarray(simulated, float)
+    rmse = float(np.sqrt(np.mean((simulated - recorded) ** 2)))
+    span = float(np.ptp(recorded))
+    pct = 100.0 * rmse / span if span > 0 else float("nan")
+    if np.std(recorded) == 0 or np.std(simulated) == 0:
+        r = float("nan")
+    else:
+        r = float(np.corrcoef(recorded, simulated)[0, 1])
+    return rmse, pct, r
+
+
+@dataclass
+class TrialResult:
+    """Per-trial results: metric rows and the series the figures need."""
+
+    file: str
+    condition: int
+    rows: list[dict] = field(default_factory=list)
+    series: dict = field(default_factory=dict)
+    error: str | None = None
+
+
+def _subject(trial: Trial, params: dict) -> Subject:
+    """The subject of a trial whose robot is calibrated to it: upper arm = L1, forearm = L2 − hand."""
+    base = Subject()
+    hand = segment(base, "hand").length
+    return Subject(base.sex, base.height, base.mass, (("upper_arm", params["L1"]), ("forearm", params["L2"] - hand)))
+
+
+def plants_for(trial: Trial, condition: int, model: str) -> Plant:
+    """The nominal plant a trial is simulated with: its own robot (4-link from the file's
+    parameters) or the bundled `model`; with the arm for conditions 2–4."""
+    params = trial.metadata.get("robot_parameters")
+    if params:
+        if condition == 1:
+            desc = library.model(kinarm_exo_4link.NAME, trial.side, params)
+        else:
+            desc = library.coupled(kinarm_exo_4link.NAME, trial.side, params, _subject(trial, params))
+    else:
+        desc = library.model(model if condition == 1 else model + library.COUPLED, trial.side)
+    return Plant(desc)
+
+
+def evaluate(path: str | Path, model: str = "kinarm-exo", as_condition: int | None = None,
+             conditions: tuple[int, ...] = (1, 2, 3, 4)) -> TrialResult | None:
+    """Run one trial through its condition's chain; errors are returned, not raised."""
+    try:
+        trial = read_trial(path)
+        condition = trial.condition or as_condition
+        if condition is None:
+            raise TrialError(f"{path}: the file does not say its condition; use --as-condition N")
+        if condition not in CONDITIONS:
+            raise TrialError(f"{path}: condition {condition} is not one of 1–4")
+        if condition not in conditions:
+            return None
+        angles = {k: trial.side_channel(k) for k in ("L1Ang", "L2Ang")}
+        plant = plants_for(trial, condition, model)
+        chain = CONDITIONS[condition](plant, trial.time, angles)
+        result = TrialResult(str(path), condition)
+        recorded = dict(zip(JOINTS, joint_angles(angles["L1Ang"], angles["L2Ang"], trial.side)))
+        simulated = dict(zip(JOINTS, joint_angles(chain.simulated["L1Ang"], chain.simulated["L2Ang"], trial.side)))
+        result.series = {"time": trial.time, "segment": trial.segment, "target": trial.target,
+                         "angle": {j: (np.degrees(recorded[j]), np.degrees(simulated[j])) for j in JOINTS}}
+        for j in JOINTS:
+            rmse, pct, r = metrics(np.degrees(recorded[j]), np.degrees(simulated[j]))
+            result.rows.append({"kind": "angle", "joint": j, "rmse": rmse, "pct_rmse": pct, "r": r})
+        if condition in (1, 2):
+            applied = [trial.side_channel(f"M{k}TorCMD") + trial.side_channel(f"M{k}TorFRC") for k in (1, 2)]
+            rec_t = dict(zip(JOINTS, joint_torques(*applied, trial.side)))
+            sim_t = dict(zip(JOINTS, joint_torques(chain.robot_torques["motor1"], chain.robot_torques["motor2"],
+                                                   trial.side)))
+            result.series["torque"] = {j: (rec_t[j], sim_t[j]) for j in JOINTS}
+            for j in JOINTS:
+                rmse, pct, r = metrics(rec_t[j], sim_t[j])
+                result.rows.append({"kind": "torque", "joint": j, "rmse": rmse, "pct_rmse": pct, "r": r})
+        return result
+    except ArmrobotError as e:
+        return TrialResult(str(path), 0, error=str(e))
+
+
+def summarise(results: list[TrialResult]) -> dict:
+    """{"verification"|"validation": {condition: {joint: {metric: {"mean", "sd"}}}}}."""
+    out: dict = {"verification": {}, "validation": {}}
+    for kind, section in (("angle", "verification"), ("torque", "validation")):
+        for c in (1, 2, 3, 4):
+            rows = [row for r in results if r.error is None and r.condition == c for row in r.rows if row["kind"] == kind]
+            if not rows:
+                continue
+            out[section][str(c)] = {
+                j: {m: {"mean": float(np.nanmean([x[m] for x in rows if x["joint"] == j])),
+                        "sd": float(np.nanstd([x[m] for x in rows if x["joint"] == j], ddof=1))
+                        if sum(x["joint"] == j for x in rows) > 1 else 0.0,
+                        "n": int(sum(x["joint"] == j for x in rows))}
+                    for m in ("rmse", "pct_rmse", "r")}
+                for j in JOINTS}
+    return out

@@ -1,0 +1,81 @@
+"""The bundled synthetic data set and the verification / validation pipeline."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from armrobot.cli import main
+from armrobot.data import c3dfile, csvfile
+from armrobot.plant import synthetic
+from armrobot.plant.verification import evaluate, metrics
+
+BUNDLED = synthetic.bundled_dir()
+
+
+def test_bundled_set_is_complete_small_and_labelled_synthetic():
+    files = sorted(BUNDLED.glob("*.c3d"))
+    assert len(files) == 96
+    assert sum(f.stat().st_size for f in files) <= 15 * 2**20
+    trial = c3dfile.read(files[0])
+    assert "SYNTHETIC" in str(trial.metadata["armrobot"]["SYNTHETIC"])
+    assert {c3dfile.read(f).condition for f in files} == {1, 2, 3, 4}
+
+
+def test_generator_rebuilds_bundled_files_bit_for_bit(tmp_path):
+    names = ["cond1_target2_out_rep2.c3d", "cond3_target5_in_rep1.c3d"]
+    synthetic.generate(tmp_path, only=names)
+    for n in names:
+        assert (tmp_path / n).read_bytes() == (BUNDLED / n).read_bytes(), n
+
+
+def test_metrics_on_known_signals():
+    x = np.linspace(0, 1, 101)
+    rmse, pct, r = metrics(x, x + 0.1)
+    assert rmse == pytest.approx(0.1) and pct == pytest.approx(10.0) and r == pytest.approx(1.0)
+    assert metrics(x, -x)[2] == pytest.approx(-1.0)
+
+
+def test_full_bundled_run_meets_the_bounds(tmp_path, capsys):
+    out = tmp_path / "verify"
+    assert main(["verify", "--jobs", "2", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "Table 4" in printed and "Table 5" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    for c in "1234":
+        for j in ("shoulder", "elbow"):
+            s = summary["verification"][c][j]
+            assert s["rmse"]["n"] == 24
+            assert s["rmse"]["mean"] <= 0.01 and s["r"]["mean"] >= 0.9995  # the study: 0.05–0.27°, R = 1.00
+    for j in ("shoulder", "elbow"):
+        assert summary["validation"]["1"][j]["rmse"]["mean"] < summary["validation"]["2"][j]["rmse"]["mean"]
+    rows = (out / "trials.csv").read_text().splitlines()
+    assert rows[0] == "file,condition,kind,joint,rmse,pct_rmse,r" and len(rows) == 1 + 96 * 2 + 48 * 2
+    assert (out / "top_view.png").exists() and (out / "condition3_angles.png").exists()
+
+
+def test_a_bad_file_is_reported_and_the_others_finish(tmp_path, capsys):
+    folder = tmp_path / "trials"
+    folder.mkdir()
+    shutil.copy(BUNDLED / "cond1_target1_out_rep1.c3d", folder)
+    (folder / "broken.c3d").write_bytes((BUNDLED / "cond1_target1_in_rep1.c3d").read_bytes()[:3000])
+    out = tmp_path / "out"
+    assert main(["verify", str(folder), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "broken.c3d" in err and "truncated" in err
+    assert "cond1_target1_out_rep1.c3d" in (out / "trials.csv").read_text()
+    # an earlier run's results are not overwritten without --force
+    assert main(["verify", str(folder), "--out", str(out)]) == 2
+    assert "use --force" in capsys.readouterr().err
+
+
+def test_csv_trial_needs_its_condition(tmp_path):
+    trial = c3dfile.read(BUNDLED / "cond1_target3_out_rep1.c3d")
+    path = tmp_path / "t.csv"
+    csvfile.write(path, {"time": trial.time, **trial.channels})
+    assert "--as-condition" in evaluate(path).error
+    result = evaluate(path, model="kinarm-exo-4link", as_condition=1)
+    assert result.error is None and {r["kind"] for r in result.rows} == {"angle", "torque"}
