@@ -324,6 +324,9 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script."""
     args = parser().parse_args(argv)
     try:
+        cutoff = getattr(args, "cutoff", 1.0)
+        if not (np.isfinite(cutoff) and cutoff > 0):
+            raise ArmrobotError(f"--cutoff: the smoothing cut-off must be a positive number of Hz, got {cutoff!r}")
         return args.func(args)
     except ArmrobotError as e:
         print(f"armrobot: error: {e}", file=sys.stderr)

@@ -75,6 +75,14 @@ def test_forward_from_the_neutral_pose_at_rest(tmp_path):
     assert main(["forward", "--model", "kinarm-exo", "--torques", str(torques), "--out", str(out)]) == 0
     a = csvfile.read(out)
     np.testing.assert_allclose(a.get("elbow_angle"), np.pi / 2, atol=1e-9)  # no torque, no friction, at rest: stays
+    # a positive motor-1 torque turns the upper arm counter-clockwise (L1Ang up), motor 2 stays nearly still
+    push = tmp_path / "push.csv"
+    csvfile.write(push, {"time": np.linspace(0, 0.2, 21), "motor1_torque": np.full(21, 0.5),
+                         "motor2_torque": np.zeros(21)})
+    out2 = tmp_path / "b.csv"
+    assert main(["forward", "--model", "kinarm-exo-4link", "--torques", str(push), "--out", str(out2)]) == 0
+    b = csvfile.read(out2)
+    assert b.get("Right_L1Ang")[-1] > 0.05 and b.get("shoulder_angle")[-1] == b.get("Right_L1Ang")[-1]
 
 
 def test_existing_output_is_not_overwritten(tmp_path, capsys):
@@ -127,6 +135,29 @@ def test_unknown_model_and_parameter(tmp_path, capsys):
     params = tmp_path / "p.json"
     params.write_text(json.dumps({"L1_M": 1.0, "WRIST_I": 2.0}))
     assert "unknown parameter(s) ['WRIST_I']" in _one_line_error(capsys, ["dof", "kinarm-exo-4link", "--params", str(params)])
+
+
+def test_out_of_range_sample_is_named(tmp_path, capsys):
+    reach = kinarm_reach(shoulder_deg=(0.0, 170.0), elbow_deg=(90.0, 90.0))  # range: -60° to 150°
+    trial = tmp_path / "far.csv"
+    csvfile.write(trial, {k: reach[k] for k in ("time", "Right_L1Ang", "Right_L2Ang")})
+    err = _one_line_error(capsys, ["inverse", "--model", "kinarm-exo-4link", "--trial", str(trial),
+                                   "--out", str(tmp_path / "o.csv")])
+    assert "coordinate 'shoulder'" in err and "sample" in err and "outside its range" in err
+
+
+def test_bad_arguments_give_one_line_errors(tmp_path, capsys):
+    trial = tmp_path / "reach.csv"
+    _reach_csv(trial)
+    for extra in (["--cutoff", "0"], ["--cutoff", "nan"], ["--cutoff", "-5"]):
+        err = _one_line_error(capsys, ["inverse", "--model", "kinarm-exo-4link", "--trial", str(trial),
+                                       "--out", str(tmp_path / "o.csv"), *extra])
+        assert "cut-off" in err
+    assert "cannot write" in _one_line_error(capsys, ["inverse", "--model", "kinarm-exo-4link", "--trial", str(trial),
+                                                      "--out", str(tmp_path / "no" / "o.csv")])
+    assert "is a folder" in _one_line_error(capsys, ["inverse", "--model", "kinarm-exo-4link", "--trial", str(trial),
+                                                     "--out", str(tmp_path), "--force"])
+    assert "the arm alone" in _one_line_error(capsys, ["roundtrip", "--model", "arm"])
 
 
 def test_non_monotonic_time(tmp_path, capsys):

@@ -55,6 +55,27 @@ def test_assembly_from_100_random_guesses(name):
     assert retried > 0  # the wrong-orientation minimum is met and recovered from
 
 
+@pytest.mark.parametrize("name", ["kinarm-exo", "kinarm-exo-4link"])
+def test_robot_assembly_from_random_guesses_keeps_the_parallelogram_branch(name):
+    p = plant(name)
+    a = Assembler(p, p.description.independent_coordinates)
+    rng = np.random.default_rng(3)
+    target = p.default_coordinates()[a.prescribed] + np.radians([15.0, 10.0])
+    free = ~np.isin(np.arange(p.n), p.locked)
+    for _ in range(100):
+        q, _ = a.positions(target, p.default_coordinates() + rng.uniform(-np.pi / 6, np.pi / 6, p.n) * free)
+        assert np.degrees(q[p.index["elbow"]]) == pytest.approx(85.0, abs=1e-6)  # elbow = L2Ang - L1Ang
+
+
+def test_a_robot_that_does_not_fit_the_subject_reports_the_misalignment():
+    from armrobot.models.robots.params import bundled
+
+    params = {k: v for k, v in bundled("kinarm_exo_4link_params.json").items() if not k.startswith("_")}
+    params["L1"] = 0.35  # the subject's upper arm is 0.2945 m
+    coupling = model("kinarm-exo-4link+arm", parameters=params).metadata["coupling"]
+    assert coupling["elbow_offset_m"] == pytest.approx(0.35 - 0.2945, abs=5e-4)
+
+
 def test_assembly_that_cannot_succeed_says_why():
     from armrobot.errors import AssemblyError
 
@@ -170,13 +191,15 @@ def _below(desc, coordinate: str, body: str) -> bool:
     return False
 
 
-@pytest.mark.parametrize("robot", ["kinarm-exo-4link", "kinarm-exo"])
-def test_condition_chains_reproduce_the_reach(robot):
-    reach = kinarm_reach()
+@pytest.mark.parametrize("robot, side", [("kinarm-exo-4link", "right"), ("kinarm-exo", "right"),
+                                         ("kinarm-exo-4link", "left")])
+def test_condition_chains_reproduce_the_reach(robot, side):
+    reach = kinarm_reach(side=side)
     t = reach["time"]
-    angles = {k: reach[f"Right_{k}"] for k in ("L1Ang", "L2Ang")}
+    pre = "Right" if side == "right" else "Left"
+    angles = {k: reach[f"{pre}_{k}"] for k in ("L1Ang", "L2Ang")}
     for k, chain in conditions.CONDITIONS.items():
-        result = chain(plant(robot) if k == 1 else plant(robot + "+arm"), t, angles)
+        result = chain(plant(robot, side) if k == 1 else plant(robot + "+arm", side), t, angles)
         for j in angles:
             rmse = np.degrees(np.sqrt(np.mean((result.simulated[j] - angles[j]) ** 2)))
             assert rmse <= 1e-3, (k, j, rmse)
