@@ -128,16 +128,6 @@ def test_passive_arm_adds_the_planar_two_link_closed_form(robot):
     assert np.abs(coupled["motor2"] - alone["motor2"] - T2).max() <= 1e-6
 
 
-@pytest.mark.parametrize("name", COUPLED)
-def test_coupled_energy_is_conserved_without_torque(name):
-    p = plant(name)
-    q0, v0 = initial_state(p, {"L1Ang": 0.1, "L2Ang": 1.6}, {"L1Ang": 0.3, "L2Ang": 0.2})
-    forward_dynamics(p, np.linspace(0.0, 2.0, 201), {}, q0, v0, max_step=5e-4)
-    Q, V = p.recorded_motion()
-    energy = np.array([kinetic_energy(p, q, v) for q, v in zip(Q[:, 1:], V[:, 1:])])
-    assert np.abs(energy / energy[0] - 1.0).max() <= 1e-6
-
-
 def _axes(desc, values):
     """(point, unit axis) in ground of every unlocked arm coordinate, from the numpy kinematics."""
     poses = body_poses(desc, values)

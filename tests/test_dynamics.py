@@ -84,7 +84,7 @@ def test_inverse_then_forward_reproduces_a_minimum_jerk_reach(name, side):
     assert np.abs(exact["motor1"] - torques["motor1"]).max() < 0.01 * np.abs(exact["motor1"]).max()
 
 
-@pytest.mark.parametrize("name", MODELS)
+@pytest.mark.parametrize("name", MODELS + ("kinarm-exo+arm", "kinarm-exo-4link+arm"))
 def test_kinetic_energy_is_conserved_without_torque(name):
     p = plant(name)
     # 0.3 and 0.2 rad/s keep the linkage inside its coordinate ranges for 2 s
