@@ -219,6 +219,14 @@ def cmd_generate_data(args) -> int:
     return 0
 
 
+def cmd_build_fmu(args) -> int:
+    from armrobot.fmu.builder import build_fmu
+
+    path = build_fmu(args.model, args.out, args.side, args.arm, args.fmi, args.params, args.force)
+    print(f"wrote {path} (FMI {args.fmi}.0 co-simulation, {args.model}, {args.side}, arm: {args.arm})")
+    return 0
+
+
 def cmd_draw(args) -> int:
     from armrobot.models.drawing import draw
     from armrobot.plant.assembly import Assembler
@@ -304,6 +312,16 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="out/verify", help="folder for trials.csv, summary.json and figures")
     s.add_argument("--force", action="store_true", help="overwrite the results of an earlier run in --out")
     s.set_defaults(func=cmd_verify)
+
+    s = sub.add_parser("build-fmu", help="build an FMI 2.0 / 3.0 co-simulation FMU of a robot (with the arm)")
+    s.add_argument("--model", required=True, help="bundled robot: kinarm-exo or kinarm-exo-4link")
+    s.add_argument("--side", choices=SIDES, default="right")
+    s.add_argument("--arm", choices=("none", "passive", "active"), default="none")
+    s.add_argument("--fmi", type=int, choices=(2, 3), default=2)
+    s.add_argument("--params", type=Path, help="robot parameter set (JSON)")
+    s.add_argument("--out", required=True, type=Path, help="the .fmu file")
+    s.add_argument("--force", action="store_true", help="overwrite --out")
+    s.set_defaults(func=cmd_build_fmu)
 
     s = sub.add_parser("generate-data", help="rebuild the bundled synthetic data set (bit for bit)")
     s.add_argument("--out", help="folder (default: the bundled data folder of the package)")

@@ -163,6 +163,21 @@ def mixed_dynamics(plant: Plant, times: np.ndarray, values: dict[str, np.ndarray
     return MixedResult(motion, names, out, loads, mu)
 
 
+def state_multipliers(plant: Plant, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Constraint multipliers μ (one per :attr:`Plant.rows`) of the DAE at state (q, q') under
+    the plant's current loads: [M Cᵀ; C 0] [q''; μ] = [f; γ] with γ = -(C q')_q q'."""
+    M = plant.mass_matrix(q)
+    f = plant.generalized_forces(q, v)
+    C = plant.constraint_jacobian(q)
+    rows = np.array([k for k, r in enumerate(plant.rows) if not r.name.endswith(".locked")], dtype=int)
+    gamma = np.zeros(len(plant.rows))
+    gamma[rows] = -Assembler(plant, []).convective_term(q, v)
+    n, m = plant.n, len(plant.rows)
+    A = np.block([[M, C.T], [C, np.zeros((m, m))]])
+    x = np.linalg.lstsq(A, np.concatenate([f, gamma]), rcond=None)[0]
+    return x[n:]
+
+
 def joint_loads(plant: Plant, result: MixedResult, coordinates: list[str]) -> dict[str, np.ndarray]:
     """Load (N·m or N) acting at each of `coordinates` over a mixed-dynamics result: actuators
     (computed and applied), passive moments, and for a locked coordinate the reaction of its lock."""

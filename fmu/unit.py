@@ -1,0 +1,236 @@
+"""The plant as a co-simulation unit, independent of the FMI version.
+
+Interface (Modelica-style names, SI units): inputs ``robot.motor1.tau``,
+``robot.motor2.tau`` and, with an arm, ``arm.shoulder.tau``, ``arm.elbow.tau`` (N·m,
+on elv_angle and elbow_flexion); outputs the motor angles and speeds in Kinarm's
+convention, shoulder and elbow angles and speeds, the hand position, and with an arm
+the arm's coordinates and the weld's force and moment on the hand (ground frame).
+Inputs are held constant over a communication step (zero-order hold); the plant
+integrates the step with internal steps of at most ``solver.step_size``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from armrobot.errors import ArmrobotError
+from armrobot.models import from_dict, library
+from armrobot.models.arms.anthropometry import Subject
+from armrobot.models.forces import JointFriction
+# imported here, not lazily: another FMU's runtime may shadow the package later in the process
+from armrobot.plant import channels
+from armrobot.plant.control import loads_from_outputs, variables
+from armrobot.plant.dynamics import forward_dynamics, state_multipliers, weld_wrench
+from armrobot.plant.replay import initial_state
+from armrobot.plant.system import Plant
+
+BUILD_FILE, DESCRIPTION_FILE = "armrobot_build.json", "armrobot_description.json"
+SIDES = ("right", "left")
+
+
+class UnitError(ArmrobotError):
+    """A co-simulation call that cannot be honoured; the FMU returns an error status."""
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One interface variable."""
+
+    name: str
+    causality: str         # input, output, parameter
+    unit: str = ""
+    start: float | str | bool | None = None
+    kind: str = "real"     # real, string, boolean
+    description: str = ""
+    low: float | None = None
+    high: float | None = None
+
+
+def interface(build: dict) -> list[Variable]:
+    """The variables of a unit built with `build` (see :func:`armrobot.fmu.builder.build_fmu`)."""
+    arm = build["arm"] != "none"
+    out = [Variable("robot.motor1.tau", "input", "N.m", 0.0, description="motor 1 torque (Kinarm's convention)"),
+           Variable("robot.motor2.tau", "input", "N.m", 0.0, description="motor 2 torque (Kinarm's convention)")]
+    if build["arm"] == "active":
+        out += [Variable("arm.shoulder.tau", "input", "N.m", 0.0, description="arm torque on elv_angle"),
+                Variable("arm.elbow.tau", "input", "N.m", 0.0, description="arm torque on elbow_flexion")]
+    for m in ("motor1", "motor2"):
+        out += [Variable(f"robot.{m}.phi", "output", "rad", description=f"{m} angle (Kinarm L{m[-1]}Ang)"),
+                Variable(f"robot.{m}.w", "output", "rad/s", description=f"{m} speed")]
+    for j in ("shoulder", "elbow"):
+        out += [Variable(f"robot.{j}.phi", "output", "rad", description=f"robot {j} angle"),
+                Variable(f"robot.{j}.w", "output", "rad/s", description=f"robot {j} speed")]
+    out += [Variable("robot.hand.x", "output", "m", description="hand rest, Kinarm x (subject's right)"),
+            Variable("robot.hand.y", "output", "m", description="hand rest, Kinarm y (forward)")]
+    if arm:
+        out += [Variable(f"arm.{c}", "output", "rad", description=f"arm coordinate {c}") for c in ARM_COORDINATES]
+        out += [Variable(f"interaction.force.{a}", "output", "N", description="weld force on the hand, ground")
+                for a in "xyz"]
+        out += [Variable(f"interaction.torque.{a}", "output", "N.m", description="weld moment on the hand, ground")
+                for a in "xyz"]
+    out += [
+        Variable("side", "parameter", start=build["side"], kind="string", description="right or left"),
+        Variable("robot.shoulder.phi_start", "parameter", "rad", 0.0, description="initial shoulder angle",
+                 low=-1.0, high=2.5),
+        Variable("robot.elbow.phi_start", "parameter", "rad", math.pi / 2, description="initial elbow angle",
+                 low=0.0, high=2.7),
+        Variable("robot.friction.enabled", "parameter", start=False, kind="boolean", description="joint friction on"),
+        Variable("robot.motor1.friction.viscous", "parameter", "N.m.s/rad", 0.03, low=0.0, high=10.0),
+        Variable("robot.motor1.friction.coulomb", "parameter", "N.m", 0.06, low=0.0, high=10.0),
+        Variable("robot.motor2.friction.viscous", "parameter", "N.m.s/rad", 0.02, low=0.0, high=10.0),
+        Variable("robot.motor2.friction.coulomb", "parameter", "N.m", 0.045, low=0.0, high=10.0),
+        Variable("solver.step_size", "parameter", "s", 1e-3, description="largest internal step", low=1e-6, high=0.1),
+        Variable("solver.assembly_tolerance", "parameter", "m", 1e-10, low=1e-14, high=1e-3),
+    ]
+    if arm:
+        out += [Variable("arm.subject.height", "parameter", "m", 1.82, low=1.0, high=2.5),
+                Variable("arm.subject.mass", "parameter", "kg", 82.0, low=20.0, high=250.0)]
+    return out
+
+
+ARM_COORDINATES = ("elv_angle", "shoulder_elv", "shoulder_rot", "elbow_flexion", "pro_sup", "deviation", "flexion")
+
+
+class PlantUnit:
+    """State, initialisation and stepping of the plant behind an FMU instance."""
+
+    def __init__(self, resources: str | Path):
+        resources = Path(resources)
+        self.build = json.loads((resources / BUILD_FILE).read_text())
+        self._description = json.loads((resources / DESCRIPTION_FILE).read_text())
+        self.variables = {v.name: v for v in interface(self.build)}
+        self.reset()
+
+    # -- values --------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to the state after instantiation."""
+        self.values = {n: v.start for n, v in self.variables.items()}
+        self.values.update({n: 0.0 for n, v in self.variables.items() if v.causality == "output"})
+        self.plant = None
+        self.time = 0.0
+        self.q = self.v = None
+
+    def set(self, name: str, value) -> None:
+        """Set an input or, before initialisation, a parameter; bad values raise UnitError."""
+        var = self.variables.get(name)
+        if var is None or var.causality == "output":
+            raise UnitError(f"{name!r} is not an input or parameter of this FMU")
+        if var.causality == "parameter" and self.plant is not None:
+            raise UnitError(f"parameter {name!r} is fixed after initialisation")
+        if var.kind == "real":
+            value = float(value)
+            if not math.isfinite(value):
+                raise UnitError(f"{name} = {value!r} is not a finite number")
+            if var.low is not None and not var.low <= value <= var.high:
+                raise UnitError(f"parameter {name} = {value!r} is outside [{var.low:g}, {var.high:g}] {var.unit}")
+        if name == "side" and value not in SIDES:
+            raise UnitError(f"parameter side = {value!r}: expected 'right' or 'left'")
+        self.values[name] = value
+
+    def get(self, name: str):
+        """The current value of any variable."""
+        return self.values[name]
+
+    # -- initialisation ---------------------------------------------------------
+    def description(self):
+        """The model description for the current parameters (the embedded one when they are the defaults)."""
+        b, v = self.build, self.values
+        subject_changed = b["arm"] != "none" and (v["arm.subject.height"] != 1.82 or v["arm.subject.mass"] != 82.0)
+        if v["side"] == b["side"] and not subject_changed:
+            desc = from_dict(self._description, "embedded description")
+        else:
+            subject = Subject(height=v["arm.subject.height"], mass=v["arm.subject.mass"]) if b["arm"] != "none" else None
+            name = b["robot"] + (library.COUPLED if b["arm"] != "none" else "")
+            desc = library.model(name, v["side"], b.get("parameters"), subject, passive_moments=b["arm"] == "passive")
+        desc = replace(desc, assembly_tolerance=float(v["solver.assembly_tolerance"]))
+        if v["robot.friction.enabled"]:
+            pre = "robot." if b["arm"] != "none" else ""
+            desc = replace(desc, frictions=desc.frictions + tuple(
+                JointFriction(f"{pre}{m}_friction", desc.actuator(pre + m).coordinate,
+                              float(v[f"robot.{m}.friction.viscous"]), float(v[f"robot.{m}.friction.coulomb"]))
+                for m in ("motor1", "motor2")))
+        return desc
+
+    def initialize(self) -> None:
+        """Build the plant and assemble it at the initial angles, at rest."""
+        desc = self.description()
+        self.plant = Plant(desc)
+        s, e = float(self.values["robot.shoulder.phi_start"]), float(self.values["robot.elbow.phi_start"])
+        sign, offset = (1.0, 0.0) if self.values["side"] == "right" else (-1.0, math.pi)
+        try:
+            self.q, self.v = initial_state(self.plant, {"L1Ang": offset + sign * s, "L2Ang": offset + sign * (s + e)})
+        except ArmrobotError as err:
+            self.plant = None
+            raise UnitError(f"initialisation: {err}") from None
+        self._update_outputs()
+
+    # -- stepping ---------------------------------------------------------------
+    def do_step(self, current_time: float, step_size: float) -> None:
+        """Integrate over [current_time, current_time + step_size] with the inputs held."""
+        if self.plant is None:
+            raise UnitError("doStep before initialisation")
+        if not (math.isfinite(step_size) and step_size > 0):
+            raise UnitError(f"communication step size {step_size!r} must be positive")
+        inputs = {n: self.values[n] for n, v in self.variables.items() if v.causality == "input"}
+        bad = [n for n, x in inputs.items() if not math.isfinite(x)]
+        if bad:
+            raise UnitError(f"input {bad[0]} = {inputs[bad[0]]!r} is not finite")
+        loads = loads_from_outputs(self.plant, inputs)
+        times = np.array([current_time, current_time + step_size])
+        motion = forward_dynamics(self.plant, times, {k: np.full(2, u) for k, u in loads.items()}, self.q, self.v,
+                                  max_step=float(self.values["solver.step_size"]))
+        Q, V = self.plant.recorded_motion()
+        self.q, self.v = Q[-1, 1:].copy(), V[-1, 1:].copy()  # the integrator's own end state, not interpolated
+        del motion
+        self.time = current_time + step_size
+        self._loads = loads
+        self._update_outputs()
+
+    def _update_outputs(self) -> None:
+        plant, desc = self.plant, self.plant.description
+        named = variables(plant, self.q, self.v)
+        pre = channels.robot_prefix(desc)
+        for m in ("motor1", "motor2"):
+            self.values[f"robot.{m}.phi"] = named[f"robot.{m}.phi"]
+            self.values[f"robot.{m}.w"] = named[f"robot.{m}.w"]
+        for j in ("shoulder", "elbow"):
+            o = desc.output(f"{pre}{j}_angle")
+            (c, w), = o.terms.items()
+            self.values[f"robot.{j}.phi"] = float(o.offset + w * self.q[plant.index[c]])
+            self.values[f"robot.{j}.w"] = float(w * self.v[plant.index[c]])
+        hand = plant.output_positions(self.q)
+        self.values["robot.hand.x"], self.values["robot.hand.y"] = hand[pre + "HandX"], hand[pre + "HandY"]
+        if self.build["arm"] != "none":
+            for c in ARM_COORDINATES:
+                self.values[f"arm.{c}"] = float(self.q[plant.index[f"arm.{c}"]])
+            plant.set_loads(getattr(self, "_loads", {}))
+            mu = state_multipliers(plant, self.q, self.v)
+            plant.set_loads({})
+            force, torque, _ = weld_wrench(plant, self.q, mu, "interaction")
+            for k, a in enumerate("xyz"):
+                self.values[f"interaction.force.{a}"] = float(force[k])
+                self.values[f"interaction.torque.{a}"] = float(torque[k])
+
+    # -- state ------------------------------------------------------------------
+    def get_state(self) -> dict:
+        """Everything needed to resume: time, the plant's coordinates and rates, all values."""
+        return {"time": self.time, "q": None if self.q is None else list(map(float, self.q)),
+                "v": None if self.v is None else list(map(float, self.v)), "values": dict(self.values),
+                "loads": dict(getattr(self, "_loads", {})), "initialized": self.plant is not None}
+
+    def set_state(self, state: dict) -> None:
+        """Resume from :meth:`get_state`'s result (the plant is rebuilt if needed)."""
+        self.values = dict(state["values"])
+        self.time = float(state["time"])
+        self._loads = dict(state.get("loads", {}))
+        if state["initialized"]:
+            if self.plant is None:
+                        self.plant = Plant(self.description())
+            self.q, self.v = np.array(state["q"]), np.array(state["v"])
+        else:
+            self.plant, self.q, self.v = None, None, None
