@@ -173,7 +173,7 @@ class PlantUnit:
     def do_step(self, current_time: float, step_size: float) -> None:
         """Integrate over [current_time, current_time + step_size] with the inputs held."""
         if self.plant is None:
-            raise UnitError("doStep before initialisation")
+            raise UnitError("doStep refused: the unit is not initialised (see the errors logged at initialisation)")
         if not (math.isfinite(step_size) and step_size > 0):
             raise UnitError(f"communication step size {step_size!r} must be positive")
         inputs = {n: self.values[n] for n, v in self.variables.items() if v.causality == "input"}

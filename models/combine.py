@@ -35,8 +35,8 @@ def prefixed(desc: ModelDescription, prefix: str) -> ModelDescription:
     joints = tuple(replace(j, name=n(j.name), parent=n(j.parent), child=n(j.child),
                            coordinates=tuple(replace(c, name=n(c.name)) for c in j.coordinates)) for j in desc.joints)
     def rename(outputs):
-        return tuple(replace(o, name=n(o.name), body=n(o.body), terms={n(k): v for k, v in o.terms.items()})
-                     for o in outputs)
+        return tuple(replace(o, name=n(o.name), body=n(o.body), relative_to=n(o.relative_to),
+                             terms={n(k): v for k, v in o.terms.items()}) for o in outputs)
 
     outputs = rename(desc.outputs)
     return replace(

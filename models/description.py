@@ -224,6 +224,8 @@ def check_references(desc: ModelDescription, source: str = "<description>") -> N
     for i, o in enumerate(desc.outputs):
         if o.kind == "position" and o.body not in known:
             fail(f"outputs[{i}].body", f"unknown body {o.body!r}")
+        if o.kind == "position" and o.relative_to is not None and o.relative_to not in known:
+            fail(f"outputs[{i}].relative_to", f"unknown body {o.relative_to!r}")
         pool = actuators if o.kind == "torque" else coords
         for t in o.terms:
             if o.kind != "position" and t not in pool:

@@ -3,7 +3,8 @@
 * ``angle``: an affine map ``offset + sum(terms[c] * q_c)`` of coordinates (rad).
   With ``global_angle`` it is a segment angle in the ground plane, which
   mirroring maps to ``pi - angle``.
-* ``position``: a point on a body, projected on a ground `direction` (m).
+* ``position``: a point on a body, projected on a `direction` (m) of ground or, with
+  `relative_to`, of that body's frame (e.g. Kinarm's hand position in the robot's frame).
 * ``torque``: a linear map of actuator loads (N·m), e.g. Kinarm's joint torques.
 """
 
@@ -26,12 +27,16 @@ class Output:
     body: str | None = None
     point: Vector3 = (0.0, 0.0, 0.0)
     direction: Vector3 = (1.0, 0.0, 0.0)
+    relative_to: str | None = None
 
     def to_dict(self) -> dict:
         """JSON form of the output."""
         if self.kind == "position":
-            return {"name": self.name, "kind": self.kind, "body": self.body,
-                    "point": list(self.point), "direction": list(self.direction)}
+            out = {"name": self.name, "kind": self.kind, "body": self.body,
+                   "point": list(self.point), "direction": list(self.direction)}
+            if self.relative_to:
+                out["relative_to"] = self.relative_to
+            return out
         out: dict = {"name": self.name, "kind": self.kind, "terms": dict(self.terms)}
         if self.kind == "angle":
             out["offset"] = self.offset
@@ -43,7 +48,8 @@ class Output:
         """Build an output from its (schema-validated) JSON form."""
         return Output(d["name"], d["kind"], {k: float(v) for k, v in d.get("terms", {}).items()},
                       float(d.get("offset", 0.0)), bool(d.get("global_angle", False)), d.get("body"),
-                      as_vector3(d.get("point", (0.0, 0.0, 0.0))), as_vector3(d.get("direction", (1.0, 0.0, 0.0))))
+                      as_vector3(d.get("point", (0.0, 0.0, 0.0))), as_vector3(d.get("direction", (1.0, 0.0, 0.0))),
+                      d.get("relative_to"))
 
 
 def angle_value(output: Output, coordinates: dict[str, "np.ndarray | float"]):

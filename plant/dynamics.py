@@ -276,7 +276,7 @@ def forward_dynamics(plant: Plant, times: np.ndarray, loads: dict[str, np.ndarra
             bad = int(np.flatnonzero(~np.isfinite(u))[0])
             raise ArmrobotError(f"load {name!r}: sample {bad} (t = {times[bad]:g} s) is not finite")
     span = float(times[-1] - times[0])
-    steps = max(1, int(np.ceil(span / max_step)))
+    steps = max(1, int(np.ceil(span / max_step - 1e-9)))  # 0.01 / 0.001 is 10.000000000000002
     plant.set_state(q0, v0, exu.ConfigurationType.Initial)
     t0 = float(times[0])
     plant.set_load_functions({k: (lambda t, held, u=np.asarray(u, float): float(np.interp(t + t0, times, u)) + held)

@@ -178,8 +178,9 @@ class Plant:
         self._outputs = {}
         for o in desc.outputs:
             if o.kind == "position":
+                frame = None if o.relative_to is None else self._marker(o.relative_to, np.zeros(3), np.eye(3))
                 self._outputs[o.name] = (self._marker(o.body, np.asarray(o.point), np.eye(3)),
-                                         np.asarray(o.direction, dtype=float))
+                                         np.asarray(o.direction, dtype=float), frame)
         self._sensors = [mbs.AddSensor(SensorNode(nodeNumber=self.node, storeInternal=True, outputVariableType=t))
                          for t in (exu.OutputVariableType.Coordinates, exu.OutputVariableType.Coordinates_t)]
         mbs.Assemble()
@@ -295,7 +296,13 @@ class Plant:
         return float(np.linalg.norm(pb - pa)), rotation_angle(Ra.T @ Rb)
 
     def output_positions(self, q: np.ndarray) -> dict[str, float]:
-        """Position outputs (m) at coordinates q."""
+        """Position outputs (m) at coordinates q, in ground or in their `relative_to` body's frame."""
         self.set_state(q)
-        return {name: float(d @ np.asarray(self.mbs.GetMarkerOutput(m, exu.OutputVariableType.Position)))
-                for name, (m, d) in self._outputs.items()}
+        out = {}
+        for name, (m, d, frame) in self._outputs.items():
+            p = np.asarray(self.mbs.GetMarkerOutput(m, exu.OutputVariableType.Position))
+            if frame is not None:
+                R, origin = self.frame_pose(frame)
+                p = R.T @ (p - origin)
+            out[name] = float(d @ p)
+        return out

@@ -48,7 +48,11 @@ def test_exudyn_kinematics_match_numpy_tree_kinematics(model_side):
     exudyn = p.output_positions(q)
     for o in p.description.outputs:
         if o.kind == "position":
-            assert exudyn[o.name] == pytest.approx(float(np.asarray(o.direction) @ point_in_ground(poses, o.body, o.point)), abs=1e-14)
+            point = point_in_ground(poses, o.body, o.point)
+            if o.relative_to:
+                R, origin = poses[o.relative_to]
+                point = R.T @ (point - origin)
+            assert exudyn[o.name] == pytest.approx(float(np.asarray(o.direction) @ point), abs=1e-14)
     # every loop closes in the independent numpy kinematics too
     for c in p.description.constraints:
         pa = point_in_ground(poses, c.body_a, c.frame_a.position)

@@ -47,8 +47,8 @@ def kinarm_outputs(shoulder: str, forearm: str, forearm_offset: float, elbow: st
         Output("L2Ang", "angle", {forearm: 1.0}, forearm_offset, True),
         Output("shoulder_angle", "angle", {shoulder: 1.0}),
         Output("elbow_angle", "angle", {elbow: 1.0}),
-        Output("HandX", "position", body=hand_body, point=hand_point, direction=(1.0, 0.0, 0.0)),
-        Output("HandY", "position", body=hand_body, point=hand_point, direction=(0.0, 0.0, -1.0)),
+        Output("HandX", "position", body=hand_body, point=hand_point, direction=(1.0, 0.0, 0.0), relative_to="base"),
+        Output("HandY", "position", body=hand_body, point=hand_point, direction=(0.0, 0.0, -1.0), relative_to="base"),
     ) + JOINT_TORQUES
 
 

@@ -1,0 +1,249 @@
+"""The plant FMUs: validation by two checkers, two importers, FMI 2 vs 3, the in-process
+plant, rollback, independence of instances, and the error statuses."""
+
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
+
+from armrobot.errors import ArmrobotError
+from armrobot.fmu.builder import build_fmu
+from armrobot.models import model
+from armrobot.models.robots.params import bundled
+from armrobot.plant.control import loads_from_outputs
+from armrobot.plant.dynamics import forward_dynamics
+from armrobot.plant.replay import initial_state
+from armrobot.plant.system import Plant
+
+H, STEPS = 0.01, 200  # 2 s
+
+
+def torque(t: float) -> tuple[float, float]:
+    return 0.3 * math.sin(2 * math.pi * t), 0.1 * math.cos(2 * math.pi * t)
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("fmus")
+    out = {}
+    for fmi in (2, 3):
+        for arm in ("none", "passive", "active"):
+            out[fmi, arm] = build_fmu("kinarm-exo-4link", folder / f"plant_fmi{fmi}_{arm}.fmu", arm=arm, fmi=fmi)
+    return out
+
+
+class Instance:
+    """A co-simulation instance of either FMI version through fmpy, by variable name."""
+
+    def __init__(self, path: Path, name: str = "plant", parameters: dict | None = None):
+        self.md = read_model_description(path)
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.fmi3 = self.md.fmiVersion.startswith("3")
+        cls = FMU3Slave if self.fmi3 else FMU2Slave
+        self.fmu = cls(guid=self.md.guid, unzipDirectory=extract(path), modelIdentifier=self.md.coSimulation.modelIdentifier,
+                       instanceName=name)
+        self.fmu.instantiate(loggingOn=True)
+        try:
+            if not self.fmi3:
+                self.fmu.setupExperiment(startTime=0.0)
+            self.fmu.enterInitializationMode()
+            for k, v in (parameters or {}).items():
+                self.set(k, v)
+            self.fmu.exitInitializationMode()
+        except FMICallException:
+            self.fmu.freeInstance()  # an instance left to the garbage collector can crash the process
+            raise
+
+    def set(self, name, value):
+        if isinstance(value, str):
+            self.fmu.setString([self.vr[name]], [value])
+        else:
+            (self.fmu.setFloat64 if self.fmi3 else self.fmu.setReal)([self.vr[name]], [value])
+
+    def get(self, *names):
+        return (self.fmu.getFloat64 if self.fmi3 else self.fmu.getReal)([self.vr[n] for n in names])
+
+    def run(self, steps=STEPS, start=0):
+        out = []
+        for k in range(start, start + steps):
+            t1, t2 = torque(k * H)
+            self.set("robot.motor1.tau", t1)
+            self.set("robot.motor2.tau", t2)
+            self.fmu.doStep(k * H, H)
+            out.append(self.get("robot.motor1.phi", "robot.motor2.phi", "robot.elbow.phi"))
+        return np.array(out)
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+def test_every_variant_validates_with_fmpy_and_the_fmu_manipulation_toolbox(fmus):
+    fmutool = shutil.which("fmutool") or str(Path(sys.executable).parent / "fmutool")
+    for key, path in fmus.items():
+        assert validate_fmu(str(path)) == [], key
+        report = subprocess.run([fmutool, "-input", str(path), "-check"], capture_output=True, text=True, timeout=120)
+        text = report.stdout + report.stderr
+        assert f"compliant with FMI-{key[0]}.0" in text and f"No semantic error against the FMI-{key[0]} standard" in text, text
+
+
+def test_model_structure_and_units(fmus):
+    md = read_model_description(fmus[2, "active"])
+    names = {v.name for v in md.modelVariables}
+    assert {"robot.motor1.tau", "arm.shoulder.tau", "robot.hand.x", "arm.pro_sup", "interaction.force.z",
+            "arm.subject.height", "side"} <= names
+    outputs = [v for v in md.modelVariables if v.causality == "output"]
+    assert len(md.outputs) == len(outputs) and len(md.initialUnknowns) == len(outputs)
+    assert all(u.dependencies == [] for u in md.outputs)
+    assert all(len(u.dependencies) == sum(v.causality == "parameter" for v in md.modelVariables) for u in md.initialUnknowns)
+    assert next(v for v in md.modelVariables if v.name == "robot.motor1.phi").unit == "rad"
+    assert md.defaultExperiment.stepSize == "0.001" or float(md.defaultExperiment.stepSize) == 1e-3
+
+
+def test_second_importer_libcosim_gives_fmpys_outputs(fmus):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    ex = CosimExecution.from_step_size(step_size=int(round(H * 1e9)))
+    idx = ex.add_local_slave(local_slave=CosimLocalSlave(fmu_path=str(fmus[2, "none"]), instance_name="plant"))
+    manipulator, observer = CosimManipulator.create_override(), CosimObserver.create_last_value()
+    ex.add_manipulator(manipulator=manipulator)
+    ex.add_observer(observer=observer)
+    vr = {v.name.decode() if isinstance(v.name, bytes) else v.name: v.reference for v in ex.slave_variables(slave_index=idx)}
+    cosim = []
+    for k in range(STEPS):
+        manipulator.slave_real_values(slave_index=idx, variable_references=[vr["robot.motor1.tau"], vr["robot.motor2.tau"]],
+                                      values=list(torque(k * H)))
+        ex.step()
+        cosim.append(observer.last_real_values(slave_index=idx, variable_references=[
+            vr["robot.motor1.phi"], vr["robot.motor2.phi"], vr["robot.elbow.phi"]]))
+    fmpy = Instance(fmus[2, "none"])
+    ours = fmpy.run()
+    fmpy.close()
+    assert np.abs(np.array(cosim) - ours).max() <= 1e-9
+    assert np.abs(ours[:, 0]).max() > 0.1  # it moved
+
+
+def test_fmi3_gives_the_fmi2_outputs(fmus):
+    a, b = Instance(fmus[2, "none"]), Instance(fmus[3, "none"])
+    np.testing.assert_allclose(b.run(), a.run(), rtol=0, atol=1e-12)
+    a.close(), b.close()
+
+
+def test_fmu_equals_the_in_process_plant(fmus):
+    fmu = Instance(fmus[2, "none"])
+    ours = fmu.run()
+    fmu.close()
+    plant = Plant(model("kinarm-exo-4link"))
+    q, v = initial_state(plant, {"L1Ang": 0.0, "L2Ang": math.pi / 2})
+    motor = []
+    for k in range(STEPS):
+        t1, t2 = torque(k * H)
+        loads = loads_from_outputs(plant, {"robot.motor1.tau": t1, "robot.motor2.tau": t2})
+        forward_dynamics(plant, np.array([k * H, (k + 1) * H]), {a: np.full(2, u) for a, u in loads.items()}, q, v)
+        Q, V = plant.recorded_motion()
+        q, v = Q[-1, 1:], V[-1, 1:]
+        motor.append([q[plant.index["shoulder"]], q[plant.index["crank"]] + plant.description.output("L2Ang").offset])
+    assert np.abs(np.array(motor) - ours[:, :2]).max() <= 1e-9
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_rollback_and_serialised_state(fmus, fmi):
+    f = Instance(fmus[fmi, "active"])
+    f.run(steps=1)
+    state = f.fmu.getFMUState() if f.fmi3 else f.fmu.getFMUstate()
+    first = f.run(steps=2, start=1)
+    (f.fmu.setFMUState if f.fmi3 else f.fmu.setFMUstate)(state)
+    again = f.run(steps=2, start=1)
+    np.testing.assert_array_equal(again, first)
+    blob = (f.fmu.serializeFMUState if f.fmi3 else f.fmu.serializeFMUstate)(state)
+    restored = (f.fmu.deserializeFMUState if f.fmi3 else f.fmu.deSerializeFMUstate)(blob)
+    (f.fmu.setFMUState if f.fmi3 else f.fmu.setFMUstate)(restored)
+    np.testing.assert_array_equal(f.run(steps=2, start=1), first)
+    f.close()
+
+
+def test_two_instances_are_independent_and_reset_works(fmus):
+    a, b = Instance(fmus[2, "none"], "a"), Instance(fmus[2, "none"], "b")
+    b.set("robot.motor1.tau", -0.5)
+    b.fmu.doStep(0.0, 0.1)
+    alone = Instance(fmus[2, "none"], "c")
+    np.testing.assert_array_equal(a.run(steps=20), alone.run(steps=20))
+    assert b.get("robot.motor1.phi")[0] < -1e-3
+    a.fmu.reset()
+    a.fmu.setupExperiment(startTime=0.0)
+    a.fmu.enterInitializationMode()
+    a.fmu.exitInitializationMode()
+    assert abs(a.get("robot.motor1.phi")[0]) < 1e-12
+    for x in (a, b, alone):
+        x.close()
+
+
+def test_nan_input_gives_an_error_status_and_a_log_message(fmus, capfd):
+    for fmi in (2, 3):
+        f = Instance(fmus[fmi, "none"])
+        f.set("robot.motor2.tau", float("inf"))
+        with pytest.raises(FMICallException) as e:
+            f.fmu.doStep(0.0, H)
+        assert e.value.status in (2, 3)  # FMI 2: fmi2Discard (pythonfmu's refused step), FMI 3: fmi3Error
+        assert "robot.motor2.tau = inf is not finite" in capfd.readouterr().out
+        f.close()
+
+
+def test_assembly_failure_and_bad_parameters_at_initialisation(fmus, capfd):
+    # errors are logged at initialisation and every doStep is then refused with an error status;
+    # no Python exception reaches pythonfmu (it would turn it into fmiFatal)
+    for fmi in (2, 3):
+        bad = Instance(fmus[fmi, "active"], parameters={"robot.elbow.phi_start": 2.5})  # 143° > the arm's 130°
+        assert "cannot assemble" in capfd.readouterr().out
+        with pytest.raises(FMICallException) as e:
+            bad.fmu.doStep(0.0, H)
+        assert e.value.status in (2, 3) and "not initialised" in capfd.readouterr().out
+        bad.close()
+        bad = Instance(fmus[fmi, "none"], parameters={"solver.step_size": 5.0, "side": "middle"})
+        out = capfd.readouterr().out
+        assert "solver.step_size = 5.0 is outside" in out and "side = 'middle'" in out
+        with pytest.raises(FMICallException):
+            bad.fmu.doStep(0.0, H)
+        bad.close()
+    f = Instance(fmus[2, "none"])
+    f.set("solver.step_size", 1e-3)  # a parameter after initialisation is refused and logged
+    assert "fixed after initialisation" in capfd.readouterr().out
+    f.fmu.doStep(0.0, H)  # the unit itself is still fine
+    f.close()
+    g = Instance(fmus[2, "none"])
+    with pytest.raises(FMICallException):
+        g.fmu.setReal([9999], [1.0])  # no such variable: pythonfmu's own check
+
+
+def test_subject_and_side_parameters_rebuild_the_model(fmus):
+    base = Instance(fmus[2, "passive"])
+    tall = Instance(fmus[2, "passive"], parameters={"arm.subject.mass": 100.0})
+    base.set("robot.motor1.tau", 0.3)
+    tall.set("robot.motor1.tau", 0.3)
+    base.fmu.doStep(0.0, 0.2)
+    tall.fmu.doStep(0.0, 0.2)
+    assert 0 < tall.get("robot.motor1.phi")[0] < base.get("robot.motor1.phi")[0]  # a heavier arm moves less
+    assert base.get("interaction.force.y")[0] > 0  # the hand rest carries part of the arm
+    base.close(), tall.close()
+
+
+def test_build_refuses_a_model_that_fails_its_dof_audit(tmp_path):
+    params = {k: v for k, v in bundled("kinarm_exo_4link_params.json").items() if not k.startswith("_")}
+    params["L2_L5_ANGLE"] = math.pi / 2  # the parallelogram at its dead centre in the neutral pose
+    with pytest.raises(ArmrobotError, match="fails its DOF audit, FMU refused"):
+        build_fmu("kinarm-exo-4link", tmp_path / "bad.fmu", parameters=params)
+    assert not (tmp_path / "bad.fmu").exists()
