@@ -43,6 +43,8 @@ def test_csv_and_mot_round_trips_keep_every_sample(tmp_path):
     back = csvfile.read(tmp_path / "a.csv")
     for k, v in t.channels.items():
         np.testing.assert_array_equal(back.channels[k], v)
+    csvfile.write(tmp_path / "b.csv", {"time": back.time, **back.channels})  # file -> trial -> file
+    assert (tmp_path / "b.csv").read_text() == (tmp_path / "a.csv").read_text()
     motfile.write(tmp_path / "a.mot", t, in_degrees=True)
     text = (tmp_path / "a.mot").read_text()
     assert "inDegrees=yes" in text
