@@ -156,8 +156,8 @@ def cmd_roundtrip(args) -> int:
 def _evaluate(job):
     from armrobot.plant.verification import evaluate
 
-    path, model, as_condition, conditions = job
-    return evaluate(path, model, as_condition, conditions)
+    path, model, as_condition, conditions, side = job
+    return evaluate(path, model, as_condition, conditions, side)
 
 
 def cmd_verify(args) -> int:
@@ -171,18 +171,25 @@ def cmd_verify(args) -> int:
     from armrobot.plant.synthetic import bundled_dir
     from armrobot.plant.verification import summarise
 
-    conditions = tuple(int(c) for c in args.conditions.split(","))
-    if not set(conditions) <= {1, 2, 3, 4}:
-        raise ArmrobotError(f"--conditions: expected numbers from 1 to 4, got {args.conditions!r}")
-    files = trial_files(args.paths or [bundled_dir()])
+    try:
+        conditions = tuple(int(c) for c in args.conditions.split(","))
+    except ValueError:
+        conditions = ()
+    if not conditions or not set(conditions) <= {1, 2, 3, 4}:
+        raise ArmrobotError(f"--conditions: expected numbers from 1 to 4 separated by commas, got {args.conditions!r}")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ArmrobotError(f"--out {out}: is a file, not a folder")
+    files = trial_files(args.paths or [bundled_dir()], exclude=out)
     if not files:
         raise ArmrobotError(f"no trial files (.c3d, .csv, .mot, .sto) in {', '.join(map(str, args.paths))}")
-    out = Path(args.out)
+    earlier = [p for p in (out.glob("*") if out.is_dir() else [])
+               if p.name in ("trials.csv", "summary.json", "top_view.png") or p.name.startswith("condition")]
+    if earlier and not args.force:
+        raise ArmrobotError(f"{out}: holds results of an earlier run (e.g. {earlier[0].name}); use --force to overwrite")
     targets = [out / n for n in ("trials.csv", "summary.json")]
-    if any(t.exists() for t in targets) and not args.force:
-        raise ArmrobotError(f"{out}: holds results of an earlier run; use --force to overwrite")
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [(str(f), args.model, args.as_condition, conditions) for f in files]
+    jobs = [(str(f), args.model, args.as_condition, conditions, args.side) for f in files]
     bar = dict(total=len(jobs), unit="trial", desc="verify", disable=None)
     if args.jobs > 1:
         with get_context("spawn").Pool(args.jobs) as pool:
@@ -203,6 +210,9 @@ def cmd_verify(args) -> int:
     figures = report.figures(out, good)
     view = report.top_view(out, good)
     print(f"{len(good)} trial(s) evaluated; wrote {targets[0]}, {targets[1]} and {len(figures) + bool(view)} figure(s) in {out}")
+    for r in good:
+        for note in r.notes:
+            print(f"armrobot: note: {r.file}: {note}", file=sys.stderr)
     for r in failed:
         print(f"armrobot: error: {r.error}", file=sys.stderr)
     return 2 if failed else 0
@@ -214,6 +224,8 @@ def cmd_generate_data(args) -> int:
     from armrobot.plant.synthetic import bundled_dir, generate
 
     out = Path(args.out) if args.out else bundled_dir()
+    if out.exists() and not out.is_dir():
+        raise ArmrobotError(f"--out {out}: is a file, not a folder")
     written = generate(out, args.force, progress=lambda xs: tqdm(xs, unit="trial", desc="generate", disable=None))
     print(f"wrote {len(written)} synthetic trials to {out}")
     return 0
@@ -308,6 +320,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--conditions", default="1,2,3,4", help="conditions to run, e.g. 1,2")
     s.add_argument("--as-condition", type=int, choices=(1, 2, 3, 4), help="condition of files that do not say it")
     s.add_argument("--model", default="kinarm-exo", help="robot for files without robot parameters")
+    s.add_argument("--side", choices=SIDES, help="side to evaluate in files that hold both (default: inferred)")
     s.add_argument("--jobs", type=int, default=1, help="parallel processes")
     s.add_argument("--out", default="out/verify", help="folder for trials.csv, summary.json and figures")
     s.add_argument("--force", action="store_true", help="overwrite the results of an earlier run in --out")

@@ -1,5 +1,10 @@
 """Kinarm (Dexterit-E) c3d exports, read and written with ezc3d.
 
+Analog samples are stored as 32-bit floats (the c3d format), so a first write rounds
+them to float32 (about 1e-7 relative); later round trips are exact. Declared units
+(``ANALOG:UNITS``) are honoured: degrees are converted to radians, an unknown unit for a
+channel's kind is an error.
+
 Analog channels carry Dexterit-E labels (``Right_L1Ang``, ``Right_M1TorCMD`` …, SI
 units); the robot's parameters are the groups ``RIGHT_KINARM`` / ``LEFT_KINARM``
 (``L1_M`` … ``MOTOR2_I``) and ``CALIBRATION`` (``RIGHT_L1``, ``RIGHT_L2``). The group
@@ -9,13 +14,21 @@ units); the robot's parameters are the groups ``RIGHT_KINARM`` / ``LEFT_KINARM``
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 
 from armrobot.errors import OutputExistsError, TrialError
 
-from .trial import Trial, infer_side
+from .trial import Trial, infer_side, unit_of
+
+# Units an analog channel may declare, as factors to SI (Dexterit-E writes SI)
+UNIT_FACTORS = {"": 1.0, "rad": 1.0, "rad/s": 1.0, "rad/s^2": 1.0, "rad/s2": 1.0, "deg": math.pi / 180,
+                "deg/s": math.pi / 180, "deg/s^2": math.pi / 180, "deg/s2": math.pi / 180, "n*m": 1.0, "nm": 1.0,
+                "n.m": 1.0, "n m": 1.0, "m": 1.0, "mm": 1e-3}
+KIND_UNITS = {"rad": {"", "rad", "deg"}, "rad/s": {"", "rad/s", "deg/s"}, "rad/s^2": {"", "rad/s^2", "rad/s2", "deg/s^2", "deg/s2"},
+              "N*m": {"", "n*m", "nm", "n.m", "n m"}, "m": {"", "m", "mm"}}
 
 ROBOT_PARAMETERS = tuple(f"L{i}_{k}" for i in (1, 2, 3, 4) for k in ("M", "I", "C_AXIAL", "C_ANTERIOR")) + (
     "L3_L", "L2_L5_ANGLE", "MOTOR1_I", "MOTOR2_I")
@@ -67,7 +80,14 @@ def read(path: str | Path, side: str | None = None) -> Trial:
     if declared is not None and declared * per_frame != analogs.shape[2]:
         raise TrialError(f"{path}: truncated c3d: the header declares {declared * per_frame} analog samples, "
                          f"the file holds {analogs.shape[2]}")
-    channels = {label: analogs[0, i] for i, label in enumerate(labels)}
+    units = [str(u).strip() for u in params["ANALOG"]["UNITS"]["value"]] if "UNITS" in params["ANALOG"] else []
+    channels = {}
+    for i, label in enumerate(labels):
+        declared = units[i].lower() if i < len(units) else ""
+        expected = unit_of(label)
+        if expected and declared not in KIND_UNITS[expected]:
+            raise TrialError(f"{path}: channel {label!r} declares unit {units[i]!r}; expected {expected}")
+        channels[label] = analogs[0, i] * UNIT_FACTORS.get(declared, 1.0)
     side = side or infer_side(channels, str(path))
     meta: dict = {}
     group = f"{side.upper()}_KINARM"
@@ -76,13 +96,13 @@ def read(path: str | Path, side: str | None = None) -> Trial:
         missing = [k for k in ROBOT_PARAMETERS if k not in g]
         if missing:
             raise TrialError(f"{path}: parameter group {group} lacks {missing}")
-        robot = {k: float(_value(g, k)) for k in ROBOT_PARAMETERS}
+        robot = {k: _number(path, f"{group}:{k}", _value(g, k)) for k in ROBOT_PARAMETERS}
         cal = params["CALIBRATION"] if "CALIBRATION" in params else {}
         for k in ("L1", "L2"):
             key = f"{side.upper()}_{k}"
             if key not in cal:
                 raise TrialError(f"{path}: parameter CALIBRATION:{key} is missing")
-            robot[k] = float(_value(cal, key))
+            robot[k] = _number(path, f"CALIBRATION:{key}", _value(cal, key))
         meta["robot_parameters"] = robot
     extra = {}
     if "ARMROBOT" in params:
@@ -92,12 +112,27 @@ def read(path: str | Path, side: str | None = None) -> Trial:
 
     def number(key):
         v = extra.get(key)
-        return None if v is None or len(v) == 0 or int(v[0]) < 0 else int(v[0])
+        if v is None or len(v) == 0:
+            return None
+        x = _number(path, f"ARMROBOT:{key}", v[0])
+        return None if x < 0 else int(x)
 
     seg = extra.get("SEGMENT")
     segment = str(seg[0]).strip() if seg is not None and len(seg) and str(seg[0]).strip() else None
-    time = np.arange(analogs.shape[2]) / rate
+    start = extra.get("START_TIME")
+    t0 = _number(path, "ARMROBOT:START_TIME", start[0]) if start is not None and len(start) else 0.0
+    time = t0 + np.arange(analogs.shape[2]) / rate
     return Trial(time, channels, str(path), side, meta, number("CONDITION"), number("TARGET"), segment)
+
+
+def _number(path, field: str, value) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise TrialError(f"{path}: parameter {field} is not a number: {value!r}") from None
+    if not math.isfinite(x):
+        raise TrialError(f"{path}: parameter {field} is not finite")
+    return x
 
 
 def write(path: str | Path, trial: Trial, force: bool = False, description: str = "") -> None:
@@ -119,6 +154,7 @@ def write(path: str | Path, trial: Trial, force: bool = False, description: str 
     c["parameters"]["POINT"]["LABELS"]["value"] = []
     c["parameters"]["ANALOG"]["LABELS"]["value"] = labels
     c["parameters"]["ANALOG"]["RATE"]["value"] = [rate]
+    c["parameters"]["ANALOG"]["UNITS"]["value"] = [unit_of(k) or "" for k in labels]
     c["data"]["points"] = np.zeros((4, 0, trial.time.size))
     c["data"]["analogs"] = np.array([[trial.channels[k] for k in labels]], dtype=float)
     robot = trial.metadata.get("robot_parameters")
@@ -132,6 +168,7 @@ def write(path: str | Path, trial: Trial, force: bool = False, description: str 
     c.add_parameter("ARMROBOT", "CONDITION", [float(trial.condition if trial.condition is not None else -1)])
     c.add_parameter("ARMROBOT", "TARGET", [float(trial.target if trial.target is not None else -1)])
     c.add_parameter("ARMROBOT", "SEGMENT", trial.segment or " ")
+    c.add_parameter("ARMROBOT", "START_TIME", [float(trial.time[0])])
     synthetic = trial.metadata.get("armrobot", {}).get("SYNTHETIC")
     if synthetic:
         c.add_parameter("ARMROBOT", "SYNTHETIC", [str(x) for x in synthetic] if isinstance(synthetic, list) else str(synthetic))

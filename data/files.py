@@ -29,12 +29,15 @@ def read_trial(path: str | Path, side: str | None = None) -> Trial:
     raise TrialError(f"{path}: unknown trial file type {suffix!r} (expected {', '.join(SUFFIXES)})")
 
 
-def trial_files(paths: list[str | Path]) -> list[Path]:
-    """The trial files named by `paths` (files, or folders searched recursively), sorted."""
+def trial_files(paths: list[str | Path], exclude: str | Path | None = None) -> list[Path]:
+    """The trial files named by `paths` (files, or folders searched recursively), sorted;
+    partial writes and anything under `exclude` (e.g. a results folder) are left out."""
+    skip = None if exclude is None else Path(exclude).resolve()
     out: list[Path] = []
     for p in map(Path, paths):
         if p.is_dir():
-            out += sorted(f for f in p.rglob("*") if f.suffix.lower() in SUFFIXES and not f.name.endswith(".part"))
+            out += sorted(f for f in p.rglob("*") if f.suffix.lower() in SUFFIXES and ".part" not in f.name
+                          and not (skip is not None and skip in f.resolve().parents))
         else:
             out.append(p)
     return out

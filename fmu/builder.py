@@ -21,6 +21,7 @@ from pathlib import Path
 import armrobot
 from armrobot.errors import ArmrobotError, OutputExistsError
 from armrobot.models import library
+from armrobot.models.description import read_json_object
 from armrobot.plant.audit import audit
 
 from .unit import BUILD_FILE, DESCRIPTION_FILE
@@ -60,7 +61,7 @@ def build_fmu(robot: str, out: str | Path, side: str = "right", arm: str = "none
     if fmi not in (2, 3):
         raise ArmrobotError("build-fmu: --fmi must be 2 or 3")
     name = robot + (library.COUPLED if arm != "none" else "")
-    params = parameters if parameters is None or isinstance(parameters, dict) else json.loads(Path(parameters).read_text())
+    params = parameters if parameters is None or isinstance(parameters, dict) else read_json_object(parameters)
     desc = library.model(name, side, params, passive_moments=arm == "passive")
     result = audit(desc)
     if not result.consistent:

@@ -48,7 +48,7 @@ def write_trials_csv(path: Path, results: list[TrialResult]) -> None:
         for r in results:
             if r.error is None:
                 for row in r.rows:
-                    w.writerow([Path(r.file).name, r.condition, row["kind"], row["joint"],
+                    w.writerow([r.file, r.condition, row["kind"], row["joint"],
                                 repr(row["rmse"]), repr(row["pct_rmse"]), repr(row["r"])])
 
 
@@ -88,7 +88,7 @@ def figures(out: Path, results: list[TrialResult]) -> list[Path]:
                     ax.grid(alpha=0.3)
             for ax in axes[-1]:
                 ax.set_xlabel("time (s)")
-            axes[0, 0].legend(fontsize=8)
+            next(ax for ax in axes.flat if ax.get_visible()).legend(fontsize=8)
             what = "verification: joint angles" if kind == "angle" else "validation: joint torques"
             fig.suptitle(f"Condition {c}, {what}")
             fig.tight_layout()

@@ -17,7 +17,7 @@ import numpy as np
 
 from armrobot.data.conventions import joint_angles, joint_torques
 from armrobot.data.files import read_trial
-from armrobot.data.trial import Trial
+from armrobot.data.trial import Trial, channel
 from armrobot.errors import ArmrobotError, TrialError
 from armrobot.models import library
 from armrobot.models.arms.anthropometry import Subject, segment
@@ -56,6 +56,7 @@ class TrialResult:
     rows: list[dict] = field(default_factory=list)
     series: dict = field(default_factory=dict)
     error: str | None = None
+    notes: list[str] = field(default_factory=list)
 
 
 def _subject(trial: Trial, params: dict) -> Subject:
@@ -80,40 +81,51 @@ def plants_for(trial: Trial, condition: int, model: str) -> Plant:
 
 
 def evaluate(path: str | Path, model: str = "kinarm-exo", as_condition: int | None = None,
-             conditions: tuple[int, ...] = (1, 2, 3, 4)) -> TrialResult | None:
-    """Run one trial through its condition's chain; errors are returned, not raised."""
+             conditions: tuple[int, ...] = (1, 2, 3, 4), side: str | None = None) -> TrialResult | None:
+    """Run one trial through its condition's chain; errors are returned, not raised, so
+    that one bad file does not stop a batch."""
     try:
-        trial = read_trial(path)
-        condition = trial.condition or as_condition
-        if condition is None:
-            raise TrialError(f"{path}: the file does not say its condition; use --as-condition N")
-        if condition not in CONDITIONS:
-            raise TrialError(f"{path}: condition {condition} is not one of 1–4")
-        if condition not in conditions:
-            return None
-        angles = {k: trial.side_channel(k) for k in ("L1Ang", "L2Ang")}
-        plant = plants_for(trial, condition, model)
-        chain = CONDITIONS[condition](plant, trial.time, angles)
-        result = TrialResult(str(path), condition)
-        recorded = dict(zip(JOINTS, joint_angles(angles["L1Ang"], angles["L2Ang"], trial.side)))
-        simulated = dict(zip(JOINTS, joint_angles(chain.simulated["L1Ang"], chain.simulated["L2Ang"], trial.side)))
-        result.series = {"time": trial.time, "segment": trial.segment, "target": trial.target,
-                         "angle": {j: (np.degrees(recorded[j]), np.degrees(simulated[j])) for j in JOINTS}}
-        for j in JOINTS:
-            rmse, pct, r = metrics(np.degrees(recorded[j]), np.degrees(simulated[j]))
-            result.rows.append({"kind": "angle", "joint": j, "rmse": rmse, "pct_rmse": pct, "r": r})
-        if condition in (1, 2):
-            applied = [trial.side_channel(f"M{k}TorCMD") + trial.side_channel(f"M{k}TorFRC") for k in (1, 2)]
-            rec_t = dict(zip(JOINTS, joint_torques(*applied, trial.side)))
-            sim_t = dict(zip(JOINTS, joint_torques(chain.robot_torques["motor1"], chain.robot_torques["motor2"],
-                                                   trial.side)))
-            result.series["torque"] = {j: (rec_t[j], sim_t[j]) for j in JOINTS}
-            for j in JOINTS:
-                rmse, pct, r = metrics(rec_t[j], sim_t[j])
-                result.rows.append({"kind": "torque", "joint": j, "rmse": rmse, "pct_rmse": pct, "r": r})
-        return result
+        return _evaluate(path, model, as_condition, conditions, side)
     except ArmrobotError as e:
         return TrialResult(str(path), 0, error=str(e))
+    except Exception as e:  # a file we could not foresee must not stop the batch either
+        return TrialResult(str(path), 0, error=f"{path}: {type(e).__name__}: {e}")
+
+
+def _evaluate(path, model, as_condition, conditions, side) -> TrialResult | None:
+    trial = read_trial(path, side)
+    condition = trial.condition or as_condition
+    if condition is None:
+        raise TrialError(f"{path}: the file does not say its condition; use --as-condition N")
+    if condition not in CONDITIONS:
+        raise TrialError(f"{path}: condition {condition} is not one of 1–4")
+    if condition not in conditions:
+        return None
+    angles = {k: trial.side_channel(k) for k in ("L1Ang", "L2Ang")}
+    plant = plants_for(trial, condition, model)
+    chain = CONDITIONS[condition](plant, trial.time, angles)
+    result = TrialResult(str(path), condition)
+    recorded = dict(zip(JOINTS, joint_angles(angles["L1Ang"], angles["L2Ang"], trial.side)))
+    simulated = dict(zip(JOINTS, joint_angles(chain.simulated["L1Ang"], chain.simulated["L2Ang"], trial.side)))
+    result.series = {"time": trial.time, "segment": trial.segment, "target": trial.target,
+                     "angle": {j: (np.degrees(recorded[j]), np.degrees(simulated[j])) for j in JOINTS}}
+    for j in JOINTS:
+        rmse, pct, r = metrics(np.degrees(recorded[j]), np.degrees(simulated[j]))
+        result.rows.append({"kind": "angle", "joint": j, "rmse": rmse, "pct_rmse": pct, "r": r})
+    torque_channels = [f"M{k}Tor{x}" for k in (1, 2) for x in ("CMD", "FRC")]
+    missing = [channel(trial.side, c) for c in torque_channels if not trial.has(c)]
+    if condition in (1, 2) and missing:
+        result.notes.append(f"no validation: missing channel(s) {', '.join(missing)}")
+    elif condition in (1, 2):
+        applied = [trial.side_channel(f"M{k}TorCMD") + trial.side_channel(f"M{k}TorFRC") for k in (1, 2)]
+        rec_t = dict(zip(JOINTS, joint_torques(*applied, trial.side)))
+        sim_t = dict(zip(JOINTS, joint_torques(chain.robot_torques["motor1"], chain.robot_torques["motor2"],
+                                               trial.side)))
+        result.series["torque"] = {j: (rec_t[j], sim_t[j]) for j in JOINTS}
+        for j in JOINTS:
+            rmse, pct, r = metrics(rec_t[j], sim_t[j])
+            result.rows.append({"kind": "torque", "joint": j, "rmse": rmse, "pct_rmse": pct, "r": r})
+    return result
 
 
 def summarise(results: list[TrialResult]) -> dict:

@@ -105,3 +105,33 @@ def test_bad_files(tmp_path):
         c3dfile.write(tmp_path / "good.c3d", _trial())
     with pytest.raises(TrialError, match="unknown trial file type"):
         read_trial(tmp_path / "x.txt")
+
+
+def test_c3d_units_start_time_and_bad_parameters(tmp_path):
+    import ezc3d
+
+    t = _trial()
+    t.time = t.time + 0.5
+    c3dfile.write(tmp_path / "late.c3d", t)
+    back = c3dfile.read(tmp_path / "late.c3d")
+    assert back.time[0] == pytest.approx(0.5) and back.time[-1] == pytest.approx(t.time[-1])
+
+    def scratch(name, units, condition="1"):
+        c = ezc3d.c3d()
+        c["parameters"]["POINT"]["RATE"]["value"] = [1000.0]
+        c["parameters"]["POINT"]["LABELS"]["value"] = []
+        c["parameters"]["ANALOG"]["RATE"]["value"] = [1000.0]
+        c["parameters"]["ANALOG"]["LABELS"]["value"] = ["Right_L1Ang", "Right_L2Ang"]
+        c["parameters"]["ANALOG"]["UNITS"]["value"] = units
+        c["data"]["points"] = np.zeros((4, 0, 100))
+        c["data"]["analogs"] = np.array([[np.full(100, 30.0), np.full(100, 90.0)]])
+        c.add_parameter("ARMROBOT", "CONDITION", condition)
+        c.write(str(tmp_path / name))
+        return tmp_path / name
+
+    deg = c3dfile.read(scratch("deg.c3d", ["deg", "deg"], [1.0]))
+    assert deg.side_channel("L1Ang")[0] == pytest.approx(np.radians(30.0), rel=1e-6)
+    with pytest.raises(TrialError, match="channel 'Right_L2Ang' declares unit 'furlong'"):
+        c3dfile.read(scratch("bad_unit.c3d", ["rad", "furlong"], [1.0]))
+    with pytest.raises(TrialError, match="ARMROBOT:CONDITION is not a number"):
+        c3dfile.read(scratch("bad_condition.c3d", ["rad", "rad"], "one"))

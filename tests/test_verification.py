@@ -79,3 +79,21 @@ def test_csv_trial_needs_its_condition(tmp_path):
     assert "--as-condition" in evaluate(path).error
     result = evaluate(path, model="kinarm-exo-4link", as_condition=1)
     assert result.error is None and {r["kind"] for r in result.rows} == {"angle", "torque"}
+
+
+def test_odd_files_do_not_stop_the_batch_and_angles_survive_missing_torques(tmp_path, capsys):
+    folder = tmp_path / "mixed"
+    folder.mkdir()
+    trial = c3dfile.read(BUNDLED / "cond1_target2_in_rep2.c3d")
+    kept = {k: v for k, v in trial.channels.items() if "Tor" not in k}
+    no_torque = type(trial)(trial.time, kept, "x", trial.side, trial.metadata, 1, 2, "in")
+    c3dfile.write(folder / "no_torque.c3d", no_torque)
+    (folder / "junk.mot").write_text("nonsense\n")
+    out = tmp_path / "out"
+    assert main(["verify", str(folder), "--out", str(out), "--conditions", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "junk.mot" in err and "no validation: missing channel(s) Right_M1TorCMD" in err
+    rows = (out / "trials.csv").read_text()
+    assert "no_torque.c3d,1,angle,shoulder" in rows and ",torque," not in rows
+    assert main(["verify", str(folder), "--out", str(out), "--conditions", "x"]) == 2
+    assert "--conditions" in capsys.readouterr().err
