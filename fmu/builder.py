@@ -22,6 +22,7 @@ import armrobot
 from armrobot.errors import ArmrobotError, OutputExistsError
 from armrobot.models import library
 from armrobot.models.description import read_json_object
+from armrobot.models.robots.params import bundled
 from armrobot.plant.audit import audit
 
 from .unit import BUILD_FILE, DESCRIPTION_FILE
@@ -68,8 +69,13 @@ def build_fmu(robot: str, out: str | Path, side: str = "right", arm: str = "none
         problems = "; ".join(result.violations) or result.assembly_error or (
             f"declared {desc.intended_dof}, Grübler {result.grubler.dof}, numerical {result.numerical_dof}")
         raise ArmrobotError(f"build-fmu: {desc.label} fails its DOF audit, FMU refused: {problems}")
-    build = {"robot": robot, "side": side, "arm": arm, "fmi": fmi, "parameters": params,
-             "armrobot_version": armrobot.__version__}
+    # the robot's own (unfitted) parameters go along, so that a rebuild for another side
+    # or subject at instantiation reads no package file
+    module = library.ROBOTS[robot]
+    base = params if params is not None else {k: v for k, v in bundled(module.DEFAULT_PARAMETERS).items()
+                                              if not k.startswith("_")}
+    build = {"robot": robot, "side": side, "arm": arm, "fmi": fmi, "parameters": base,
+             "fit_to_subject": params is None, "armrobot_version": armrobot.__version__}
     with tempfile.TemporaryDirectory(prefix="armrobot_fmu_") as tmp:
         stage = Path(tmp)
         (stage / BUILD_FILE).write_text(json.dumps(build, indent=1))

@@ -69,19 +69,26 @@ class SlaveMixin:
             self.log(f"armrobot FMU: {e}", self._status.error)
             return False
 
+    def enter_initialization_mode(self):
+        # a provisional plant, so that outputs read in Initialization Mode are valid;
+        # its errors (e.g. from parameters still to be set) are reported at exit
+        try:
+            self.unit.initialize()
+        except Exception:
+            self.unit.plant = None
+
     def exit_initialization_mode(self):
         if self._refused:
             self.log(f"armrobot FMU: not initialised, refused parameter(s) {', '.join(self._refused)}",
                      self._status.error)
         else:
-            self._guard(self.unit.initialize)
+            self._guard(self.unit.start)
 
     def _step(self, current_time, step_size) -> bool:
         return self._guard(self.unit.do_step, current_time, step_size)
 
     def terminate(self):
-        self.unit.reset()
-        self._refused = []
+        self.unit.release()  # the Exudyn system goes; final values stay readable
 
     def _get_fmu_state(self):
         return {"unit": self.unit.get_state()}

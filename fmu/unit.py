@@ -112,6 +112,8 @@ class PlantUnit:
         self.values = {n: v.start for n, v in self.variables.items()}
         self.values.update({n: 0.0 for n, v in self.variables.items() if v.causality == "output"})
         self.plant = None
+        self.started = False  # out of Initialization Mode
+        self.dirty = False    # a parameter changed since the plant was built
         self.time = 0.0
         self.q = self.v = None
 
@@ -120,7 +122,7 @@ class PlantUnit:
         var = self.variables.get(name)
         if var is None or var.causality == "output":
             raise UnitError(f"{name!r} is not an input or parameter of this FMU")
-        if var.causality == "parameter" and self.plant is not None:
+        if var.causality == "parameter" and self.started:
             raise UnitError(f"parameter {name!r} is fixed after initialisation")
         if var.kind == "real":
             value = float(value)
@@ -131,6 +133,7 @@ class PlantUnit:
         if name == "side" and value not in SIDES:
             raise UnitError(f"parameter side = {value!r}: expected 'right' or 'left'")
         self.values[name] = value
+        self.dirty = self.dirty or var.causality == "parameter"
 
     def get(self, name: str):
         """The current value of any variable."""
@@ -143,10 +146,12 @@ class PlantUnit:
         subject_changed = b["arm"] != "none" and (v["arm.subject.height"] != 1.82 or v["arm.subject.mass"] != 82.0)
         if v["side"] == b["side"] and not subject_changed:
             desc = from_dict(self._description, "embedded description")
+        elif b["arm"] == "none":
+            desc = library.model(b["robot"], v["side"], b["parameters"])
         else:
-            subject = Subject(height=v["arm.subject.height"], mass=v["arm.subject.mass"]) if b["arm"] != "none" else None
-            name = b["robot"] + (library.COUPLED if b["arm"] != "none" else "")
-            desc = library.model(name, v["side"], b.get("parameters"), subject, passive_moments=b["arm"] == "passive")
+            subject = Subject(height=v["arm.subject.height"], mass=v["arm.subject.mass"])
+            desc = library.coupled(b["robot"], v["side"], b["parameters"], subject, b["arm"] == "passive",
+                                   fit=b["fit_to_subject"])
         desc = replace(desc, assembly_tolerance=float(v["solver.assembly_tolerance"]))
         if v["robot.friction.enabled"]:
             pre = "robot." if b["arm"] != "none" else ""
@@ -156,10 +161,20 @@ class PlantUnit:
                 for m in ("motor1", "motor2")))
         return desc
 
+    def start(self) -> None:
+        """Leave Initialization Mode: build the plant unless it is current, then fix the parameters."""
+        if self.plant is None or self.dirty:
+            self.initialize()
+        self.started = True
+
+    def release(self) -> None:
+        """Free the Exudyn system (terminate); the last values stay readable."""
+        self.plant, self.started = None, False
+
     def initialize(self) -> None:
-        """Build the plant and assemble it at the initial angles, at rest."""
+        """Build the plant and assemble it at the initial angles, at rest (outputs then valid)."""
         desc = self.description()
-        self.plant = Plant(desc)
+        self.plant, self.dirty = Plant(desc), False
         s, e = float(self.values["robot.shoulder.phi_start"]), float(self.values["robot.elbow.phi_start"])
         sign, offset = (1.0, 0.0) if self.values["side"] == "right" else (-1.0, math.pi)
         try:
@@ -172,7 +187,7 @@ class PlantUnit:
     # -- stepping ---------------------------------------------------------------
     def do_step(self, current_time: float, step_size: float) -> None:
         """Integrate over [current_time, current_time + step_size] with the inputs held."""
-        if self.plant is None:
+        if not self.started or self.plant is None:
             raise UnitError("doStep refused: the unit is not initialised (see the errors logged at initialisation)")
         if not (math.isfinite(step_size) and step_size > 0):
             raise UnitError(f"communication step size {step_size!r} must be positive")
@@ -221,7 +236,7 @@ class PlantUnit:
         """Everything needed to resume: time, the plant's coordinates and rates, all values."""
         return {"time": self.time, "q": None if self.q is None else list(map(float, self.q)),
                 "v": None if self.v is None else list(map(float, self.v)), "values": dict(self.values),
-                "loads": dict(getattr(self, "_loads", {})), "initialized": self.plant is not None}
+                "loads": dict(getattr(self, "_loads", {})), "initialized": self.started}
 
     def set_state(self, state: dict) -> None:
         """Resume from :meth:`get_state`'s result (the plant is rebuilt if needed)."""

@@ -28,21 +28,25 @@ def names(robots_only: bool = False) -> list[str]:
 
 
 def coupled(robot: str, side: str = "right", parameters: str | Path | dict | None = None,
-            subject: Subject | None = None, passive_moments: bool = False) -> ModelDescription:
+            subject: Subject | None = None, passive_moments: bool = False, fit: bool | None = None) -> ModelDescription:
     """Robot `robot` coupled to `subject`'s arm.
 
-    Without `parameters` the bundled robot is fitted to the subject's upper-arm and
-    hand-rest lengths (as a Kinarm calibration would); a given parameter set is used as
-    it is, and the coupling reports any misalignment of the axes it leaves.
+    The robot (its bundled parameters unless `parameters` are given) is fitted to the
+    subject's upper-arm and hand-rest lengths, as a Kinarm calibration would, when `fit`
+    is true — by default only for the bundled parameters; a given parameter set is used
+    as it is, and the coupling reports any misalignment of the axes it leaves.
     """
     module = ROBOTS[robot]
     arm = mobl_arms.build(subject, passive_moments)
     lengths = arm.metadata["subject"]["lengths"]
+    fit = parameters is None if fit is None else fit
     if parameters is None:
-        fitted = module.fit(bundled(module.DEFAULT_PARAMETERS), lengths["upper_arm"], lengths["forearm"] + lengths["hand"])
-        robot_desc = module.build(fitted)
-    else:
-        robot_desc = module.build(parameters)
+        parameters = bundled(module.DEFAULT_PARAMETERS)
+    elif not isinstance(parameters, dict):
+        parameters = description.read_json_object(parameters)
+    if fit:
+        parameters = module.fit(parameters, lengths["upper_arm"], lengths["forearm"] + lengths["hand"])
+    robot_desc = module.build(parameters)
     if side != robot_desc.side:
         robot_desc, arm = mirror(robot_desc), mirror(arm)
     return couple(robot_desc, arm)[0]

@@ -143,7 +143,54 @@ def test_fmi3_gives_the_fmi2_outputs(fmus):
     a.close(), b.close()
 
 
-def test_fmu_equals_the_in_process_plant(fmus):
+def test_outputs_are_valid_in_initialization_mode_and_after_terminate(fmus):
+    md = read_model_description(fmus[2, "none"])
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmus[2, "none"]), modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="init")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    assert fmu.getReal([vr["robot.motor2.phi"]])[0] == pytest.approx(math.pi / 2)
+    fmu.setReal([vr["robot.elbow.phi_start"]], [1.2])  # a parameter set in Initialization Mode applies
+    fmu.exitInitializationMode()
+    assert fmu.getReal([vr["robot.elbow.phi"]])[0] == pytest.approx(1.2)
+    fmu.setReal([vr["robot.motor1.tau"]], [0.4])
+    fmu.doStep(0.0, 0.1)
+    last = fmu.getReal([vr["robot.motor1.phi"]])[0]
+    fmu.terminate()
+    assert fmu.getReal([vr["robot.motor1.phi"]])[0] == last != 0.0
+    fmu.freeInstance()
+
+
+def test_parameters_that_rebuild_the_model_work_after_another_fmu_is_gone(fmus):
+    from fmpy import simulate_fmu
+
+    simulate_fmu(str(fmus[2, "none"]), stop_time=0.01)  # unpacks, runs and deletes its folder
+    left = simulate_fmu(str(fmus[2, "passive"]), stop_time=0.05, start_values={"side": "left", "arm.subject.mass": 90.0})
+    assert left["time"][-1] == pytest.approx(0.05)
+    assert left["robot.motor1.phi"][0] == pytest.approx(math.pi)  # left side: L1Ang = pi - shoulder
+
+
+def test_fmu_is_close_to_a_finer_in_process_integration(fmus):
+    fmu = Instance(fmus[2, "none"])
+    ours = fmu.run()
+    fmu.close()
+    plant = Plant(model("kinarm-exo-4link"))
+    q, v = initial_state(plant, {"L1Ang": 0.0, "L2Ang": math.pi / 2})
+    fine = []
+    for k in range(STEPS):  # the same held torques, internal steps ten times finer
+        t1, t2 = torque(k * H)
+        loads = loads_from_outputs(plant, {"robot.motor1.tau": t1, "robot.motor2.tau": t2})
+        forward_dynamics(plant, np.array([k * H, (k + 1) * H]), {a: np.full(2, u) for a, u in loads.items()}, q, v,
+                         max_step=1e-4)
+        Q, V = plant.recorded_motion()
+        q, v = Q[-1, 1:], V[-1, 1:]
+        fine.append(q[plant.index["shoulder"]])
+    assert np.abs(np.array(fine) - ours[:, 0]).max() <= 1e-5  # the integrator's own error at 1 ms steps
+
+
+def test_fmu_equals_the_in_process_plant_stepped_alike(fmus):
     fmu = Instance(fmus[2, "none"])
     ours = fmu.run()
     fmu.close()
@@ -226,7 +273,7 @@ def test_assembly_failure_and_bad_parameters_at_initialisation(fmus, capfd):
     f.close()
     g = Instance(fmus[2, "none"])
     with pytest.raises(FMICallException):
-        g.fmu.setReal([9999], [1.0])  # no such variable: pythonfmu's own check
+        g.fmu.setReal([9999], [1.0])  # no such variable: pythonfmu's own check (fmi2Fatal)
 
 
 def test_subject_and_side_parameters_rebuild_the_model(fmus):
