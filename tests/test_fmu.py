@@ -172,39 +172,35 @@ def test_parameters_that_rebuild_the_model_work_after_another_fmu_is_gone(fmus):
     assert left["robot.motor1.phi"][0] == pytest.approx(math.pi)  # left side: L1Ang = pi - shoulder
 
 
+def _in_process(max_step: float) -> np.ndarray:
+    """Motor angles of the in-process plant under the same held torques, restarted every step."""
+    plant = Plant(model("kinarm-exo-4link"))
+    q, v = initial_state(plant, {"L1Ang": 0.0, "L2Ang": math.pi / 2})
+    offset = plant.description.output("L2Ang").offset
+    motor = []
+    for k in range(STEPS):
+        t1, t2 = torque(k * H)
+        loads = loads_from_outputs(plant, {"robot.motor1.tau": t1, "robot.motor2.tau": t2})
+        forward_dynamics(plant, np.array([k * H, (k + 1) * H]), {a: np.full(2, u) for a, u in loads.items()}, q, v,
+                         max_step=max_step)
+        Q, V = plant.recorded_motion()
+        q, v = Q[-1, 1:], V[-1, 1:]
+        motor.append([q[plant.index["shoulder"]], q[plant.index["crank"]] + offset])
+    return np.array(motor)
+
+
 def test_fmu_is_close_to_a_finer_in_process_integration(fmus):
     fmu = Instance(fmus[2, "none"])
     ours = fmu.run()
     fmu.close()
-    plant = Plant(model("kinarm-exo-4link"))
-    q, v = initial_state(plant, {"L1Ang": 0.0, "L2Ang": math.pi / 2})
-    fine = []
-    for k in range(STEPS):  # the same held torques, internal steps ten times finer
-        t1, t2 = torque(k * H)
-        loads = loads_from_outputs(plant, {"robot.motor1.tau": t1, "robot.motor2.tau": t2})
-        forward_dynamics(plant, np.array([k * H, (k + 1) * H]), {a: np.full(2, u) for a, u in loads.items()}, q, v,
-                         max_step=1e-4)
-        Q, V = plant.recorded_motion()
-        q, v = Q[-1, 1:], V[-1, 1:]
-        fine.append(q[plant.index["shoulder"]])
-    assert np.abs(np.array(fine) - ours[:, 0]).max() <= 1e-5  # the integrator's own error at 1 ms steps
+    assert np.abs(_in_process(1e-4) - ours[:, :2]).max() <= 1e-5  # the integrator's own error at 1 ms steps
 
 
 def test_fmu_equals_the_in_process_plant_stepped_alike(fmus):
     fmu = Instance(fmus[2, "none"])
     ours = fmu.run()
     fmu.close()
-    plant = Plant(model("kinarm-exo-4link"))
-    q, v = initial_state(plant, {"L1Ang": 0.0, "L2Ang": math.pi / 2})
-    motor = []
-    for k in range(STEPS):
-        t1, t2 = torque(k * H)
-        loads = loads_from_outputs(plant, {"robot.motor1.tau": t1, "robot.motor2.tau": t2})
-        forward_dynamics(plant, np.array([k * H, (k + 1) * H]), {a: np.full(2, u) for a, u in loads.items()}, q, v)
-        Q, V = plant.recorded_motion()
-        q, v = Q[-1, 1:], V[-1, 1:]
-        motor.append([q[plant.index["shoulder"]], q[plant.index["crank"]] + plant.description.output("L2Ang").offset])
-    assert np.abs(np.array(motor) - ours[:, :2]).max() <= 1e-9
+    assert np.abs(_in_process(1e-3) - ours[:, :2]).max() <= 1e-9
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
