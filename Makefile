@@ -16,10 +16,12 @@ $(STAMP): $(BIN)/python pyproject.toml
 
 venv: $(STAMP)
 
-# Main job on the bundled data: the DOF audit of every bundled model, then the
-# study's verification and validation over the 96 bundled (synthetic) trials.
+# Main job on the bundled data: the DOF audit of every bundled model, an
+# inverse -> forward round trip of a generated reach per model, then the study's
+# verification and validation over the 96 bundled (synthetic) trials.
 run: venv
 	$(BIN)/armrobot dof --all
+	$(BIN)/armrobot roundtrip --all
 	$(BIN)/armrobot verify --jobs 2 --out out/verify --force
 
 test: venv
