@@ -216,6 +216,8 @@ def test_rollback_and_serialised_state(fmus, fmi):
     restored = (f.fmu.deserializeFMUState if f.fmi3 else f.fmu.deSerializeFMUstate)(blob)
     (f.fmu.setFMUState if f.fmi3 else f.fmu.setFMUstate)(restored)
     np.testing.assert_array_equal(f.run(steps=2, start=1), first)
+    for s in (state, restored):  # pythonfmu 0.7 can corrupt the heap when serialised states outlive the instance
+        (f.fmu.freeFMUState if f.fmi3 else f.fmu.freeFMUstate)(s)
     f.close()
 
 
