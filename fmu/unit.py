@@ -197,11 +197,10 @@ class PlantUnit:
             raise UnitError(f"input {bad[0]} = {inputs[bad[0]]!r} is not finite")
         loads = loads_from_outputs(self.plant, inputs)
         times = np.array([current_time, current_time + step_size])
-        motion = forward_dynamics(self.plant, times, {k: np.full(2, u) for k, u in loads.items()}, self.q, self.v,
-                                  max_step=float(self.values["solver.step_size"]))
+        forward_dynamics(self.plant, times, {k: np.full(2, u) for k, u in loads.items()}, self.q, self.v,
+                         max_step=float(self.values["solver.step_size"]))
         Q, V = self.plant.recorded_motion()
         self.q, self.v = Q[-1, 1:].copy(), V[-1, 1:].copy()  # the integrator's own end state, not interpolated
-        del motion
         self.time = current_time + step_size
         self._loads = loads
         self._update_outputs()

@@ -21,7 +21,6 @@ from .description import ModelDescription, check_references
 from .interfaces import GROUND, Frame, as_matrix3, as_vector3
 from .joints import TRANSLATION, Joint
 from .kinematics import Pose, body_poses
-from .sensors import Output
 
 ROBOT, ARM = "robot", "arm"
 

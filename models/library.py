@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable
-
 from armrobot.errors import DescriptionError
 
 from . import description

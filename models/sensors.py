@@ -52,7 +52,7 @@ class Output:
                       d.get("relative_to"))
 
 
-def angle_value(output: Output, coordinates: dict[str, "np.ndarray | float"]):
+def angle_value(output: Output, coordinates: dict[str, "float"]):
     """Value (rad) of an ``angle`` output for coordinate values (arrays broadcast)."""
     return output.offset + sum(w * coordinates[c] for c, w in output.terms.items())
 
@@ -65,6 +65,6 @@ def coordinate_from_angle(output: Output, value):
     return name, (value - output.offset) / w
 
 
-def torque_value(output: Output, loads: dict[str, "np.ndarray | float"]):
+def torque_value(output: Output, loads: dict[str, "float"]):
     """Value (N·m) of a ``torque`` output for actuator loads by actuator name."""
     return sum(w * loads[a] for a, w in output.terms.items())

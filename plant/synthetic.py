@@ -40,7 +40,6 @@ from armrobot.data.reach import minimum_jerk
 from armrobot.data.trial import Trial, channel
 from armrobot.errors import OutputExistsError
 from armrobot.models import library
-from armrobot.models.arms import mobl_arms
 from armrobot.models.arms.anthropometry import Subject, segment
 from armrobot.models.forces import JointFriction
 from armrobot.models.robots import kinarm_exo_4link
@@ -214,8 +213,6 @@ def simulate_trial(plan: TrialPlan, rng: np.random.Generator, session: dict, mod
 
 def session_for(condition: int, rng: np.random.Generator, params) -> dict:
     """The per-condition session: calibration offsets and the friction estimate."""
-    from armrobot.models import model
-
     offset = np.radians(rng.uniform(-1, 1, 2) * CALIBRATION_OFFSET_DEG)
     estimate = {m: JointFriction(f"{m}_estimate", m, v * (1 + rng.uniform(-1, 1) * FRICTION_ESTIMATE_ERROR),
                                  c * (1 + rng.uniform(-1, 1) * FRICTION_ESTIMATE_ERROR), FRICTION_SMOOTHING)

@@ -93,6 +93,7 @@ def evaluate(path: str | Path, model: str = "kinarm-exo", as_condition: int | No
 
 
 def _evaluate(path, model, as_condition, conditions, side) -> TrialResult | None:
+    """:func:`evaluate` without the safety net."""
     trial = read_trial(path, side)
     condition = trial.condition or as_condition
     if condition is None:

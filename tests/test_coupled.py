@@ -13,7 +13,7 @@ from armrobot.models.kinematics import body_poses, joint_motion
 from armrobot.plant import conditions
 from armrobot.plant.assembly import Assembler
 from armrobot.plant.audit import audit
-from armrobot.plant.dynamics import forward_dynamics, kinetic_energy, mixed_dynamics
+from armrobot.plant.dynamics import mixed_dynamics
 from armrobot.plant.replay import coupled_outputs, initial_state, motor_torques
 from armrobot.plant.system import Plant
 

@@ -60,7 +60,6 @@ def test_csv_and_mot_round_trips_keep_every_sample(tmp_path):
 def test_c3d_written_from_scratch_with_ezc3d_builds_its_robot(tmp_path):
     import ezc3d
 
-    from armrobot.models import model
     from armrobot.plant.audit import audit
     from armrobot.plant.verification import plants_for
 

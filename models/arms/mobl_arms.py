@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 
-from ..constraints import LoopConstraint  # noqa: F401  (re-exported for couplings)
 from ..description import ModelDescription, check_references
 from ..forces import Actuator, PassiveMoment
 from ..interfaces import Frame

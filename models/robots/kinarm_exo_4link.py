@@ -27,7 +27,7 @@ from ..constraints import LoopConstraint
 from ..parts import Body
 from ..sensors import Output
 from . import params as P
-from .planar import base_joint, link, pin, plane, polar, pivot
+from .planar import base_joint, link, pin, polar, pivot
 
 NAME = "kinarm-exo-4link"
 PARAMETERS = tuple(f"L{i}_{k}" for i in (1, 2, 3, 4) for k in ("M", "I", "C_AXIAL", "C_ANTERIOR")) + (
