@@ -13,7 +13,9 @@ elbow_flexion, no passive moments).
 from __future__ import annotations
 
 import json
+import re
 import shutil
+import sys
 import tempfile
 import uuid
 from pathlib import Path
@@ -32,12 +34,20 @@ HERE = Path(__file__).resolve().parent
 RUNTIME_PACKAGES = ("models", "plant", "data", "controllers", "fmu")
 
 
-def _copy_runtime(dest: Path) -> None:
-    """armrobot's code, as installed, under dest/armrobot (bundled data and caches left out)."""
+def _renamed(code: str, package: str) -> str:
+    """`code` importing `package` wherever it imports armrobot."""
+    code = re.sub(r"^(\s*)import armrobot$", rf"\1import {package} as armrobot", code, flags=re.M)
+    code = re.sub(r"\b(from|import) armrobot(?=[.\s])", rf"\1 {package}", code)
+    return code.replace('resources.files("armrobot.', f'resources.files("{package}.')
+
+
+def _copy_runtime(dest: Path, package: str) -> None:
+    """armrobot's code, as installed, under dest/`package`, a package name of this build's own:
+    FMUs of other builds in the same process keep their own code (and their own folders)."""
     import importlib
 
     root = Path(armrobot.__file__).resolve().parent
-    target = dest / "armrobot"
+    target = dest / package
     target.mkdir(parents=True)
     for f in ("__init__.py", "errors.py"):
         shutil.copy2(root / f, target / f)
@@ -45,6 +55,8 @@ def _copy_runtime(dest: Path) -> None:
     for name in RUNTIME_PACKAGES:
         source = Path(importlib.import_module(f"armrobot.{name}").__file__).resolve().parent
         shutil.copytree(source, target / name, ignore=ignore)
+    for f in target.rglob("*.py"):
+        f.write_text(_renamed(f.read_text(), package))
 
 
 def build_fmu(robot: str, out: str | Path, side: str = "right", arm: str = "none", fmi: int = 2,
@@ -80,13 +92,15 @@ def build_fmu(robot: str, out: str | Path, side: str = "right", arm: str = "none
         stage = Path(tmp)
         (stage / BUILD_FILE).write_text(json.dumps(build, indent=1))
         (stage / DESCRIPTION_FILE).write_text(json.dumps(desc.to_dict(), indent=1))
-        _copy_runtime(stage / "armrobot_runtime")
+        tag = uuid.uuid4().hex[:12]
+        package = f"armrobot_{tag}"
         script = stage / "src"
         script.mkdir()
-        # a module name of its own, so that FMUs of different builds can share a process
-        slave = script / f"armrobot_plant_{uuid.uuid4().hex[:12]}.py"
-        shutil.copy2(HERE / ("slave_fmi2.py" if fmi == 2 else "slave_fmi3.py"), slave)
-        files = [stage / BUILD_FILE, stage / DESCRIPTION_FILE, stage / "armrobot_runtime"]
+        _copy_runtime(script / "armrobot_runtime", package)  # beside the slave: pythonfmu imports it from there
+        # module and package names of its own, so that FMUs of different builds can share a process
+        slave = script / f"armrobot_plant_{tag}.py"
+        slave.write_text(_renamed((HERE / ("slave_fmi2.py" if fmi == 2 else "slave_fmi3.py")).read_text(), package))
+        files = [stage / BUILD_FILE, stage / DESCRIPTION_FILE, script / "armrobot_runtime"]
         built = stage / "dist"
         if fmi == 2:
             from pythonfmu.builder import FmuBuilder
@@ -100,4 +114,14 @@ def build_fmu(robot: str, out: str | Path, side: str = "right", arm: str = "none
                                         canSerializeFMUState=True)
         out.parent.mkdir(parents=True, exist_ok=True)
         shutil.move(str(path), str(out))
+        _forget(package, slave.stem, stage)
     return out
+
+
+def _forget(package: str, module: str, stage: Path) -> None:
+    """Drop what building imported from the staging folder, which is about to vanish, so that
+    an FMU built and then run in the same process imports its own unpacked copy."""
+    for name in list(sys.modules):
+        if name in (package, module) or name.startswith(package + "."):
+            del sys.modules[name]
+    sys.path[:] = [p for p in sys.path if not p.startswith(str(stage))]

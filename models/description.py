@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -112,9 +111,12 @@ class ModelDescription:
         }
 
 
-@lru_cache(maxsize=1)
+# Read at import: an FMU's unpacked copy of this package may be deleted while it runs.
+_SCHEMA = json.loads(resources.files("armrobot.models").joinpath("schema.json").read_text())
+
+
 def _schema() -> dict:
-    return json.loads(resources.files("armrobot.models").joinpath("schema.json").read_text())
+    return _SCHEMA
 
 
 def _field_path(error: jsonschema.ValidationError) -> str:

@@ -12,9 +12,13 @@ from armrobot.errors import DescriptionError
 from ..description import read_json_object
 
 
+# Read at import: an FMU's unpacked copy of this package may be deleted while it runs.
+_BUNDLED = {f.name: f.read_text() for f in resources.files("armrobot.models.robots").iterdir() if f.name.endswith(".json")}
+
+
 def bundled(filename: str) -> dict:
     """A parameter set shipped in this package (with its `_comment` fields)."""
-    return json.loads(resources.files("armrobot.models.robots").joinpath(filename).read_text())
+    return json.loads(_BUNDLED[filename])
 
 
 def read(source: str | Path | dict, required: tuple[str, ...], defaults: dict | None = None) -> dict[str, float]:
