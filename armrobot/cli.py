@@ -280,6 +280,10 @@ def parser() -> argparse.ArgumentParser:
             arm.add_argument(f"--{seg}", type=float, help=f"measured {seg} length (m), replaces the scaled one")
         arm.add_argument("--passive-moments", action="store_true", help="add passive joint moments to the arm")
 
+    def output(s, help_text: str):
+        s.add_argument("--out", required=True, type=Path, help=help_text)
+        s.add_argument("--force", action="store_true", help="overwrite --out")
+
     def smoothing(s):
         s.add_argument("--cutoff", type=float, default=20.0,
                        help="smoothing-spline half-gain cut-off (Hz) for differentiating angles (default 20)")
@@ -295,8 +299,7 @@ def parser() -> argparse.ArgumentParser:
     model_args(s)
     smoothing(s)
     s.add_argument("--trial", required=True, type=Path, help="CSV with time, {Side}_L1Ang, {Side}_L2Ang (rad)")
-    s.add_argument("--out", required=True, type=Path)
-    s.add_argument("--force", action="store_true", help="overwrite --out")
+    output(s, "CSV: time, motor1_torque, motor2_torque, shoulder_torque, elbow_torque (N·m)")
     s.set_defaults(func=cmd_inverse)
 
     s = sub.add_parser("forward", help="motion under motor torques (forward dynamics)")
@@ -304,8 +307,7 @@ def parser() -> argparse.ArgumentParser:
     smoothing(s)
     s.add_argument("--torques", required=True, type=Path, help="CSV with time, motor1_torque, motor2_torque (N·m)")
     s.add_argument("--trial", type=Path, help="start from this trial's first sample (else the neutral pose at rest)")
-    s.add_argument("--out", required=True, type=Path)
-    s.add_argument("--force", action="store_true", help="overwrite --out")
+    output(s, "CSV: time, {Side}_L1Ang, {Side}_L2Ang, shoulder_angle, elbow_angle (rad)")
     s.set_defaults(func=cmd_forward)
 
     s = sub.add_parser("roundtrip", help="inverse -> forward on a generated reach; prints the angle RMSE")
@@ -332,8 +334,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--arm", choices=("none", "passive", "active"), default="none")
     s.add_argument("--fmi", type=int, choices=(2, 3), default=2)
     s.add_argument("--params", type=Path, help="robot parameter set (JSON)")
-    s.add_argument("--out", required=True, type=Path, help="the .fmu file")
-    s.add_argument("--force", action="store_true", help="overwrite --out")
+    output(s, "the .fmu file")
     s.set_defaults(func=cmd_build_fmu)
 
     s = sub.add_parser("generate-data", help="rebuild the bundled synthetic data set (bit for bit)")
@@ -345,8 +346,7 @@ def parser() -> argparse.ArgumentParser:
                                   ("describe", "write a model's description as JSON", cmd_describe)):
         s = sub.add_parser(name, help=help_text)
         model_args(s, positional=True)
-        s.add_argument("--out", required=True, type=Path)
-        s.add_argument("--force", action="store_true", help="overwrite --out")
+        output(s, "the file to write")
         s.set_defaults(func=func)
     return p
 

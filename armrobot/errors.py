@@ -23,3 +23,11 @@ class TrialError(ArmrobotError):
 
 class OutputExistsError(ArmrobotError):
     """An output file exists and overwriting it was not requested."""
+
+
+def refuse_overwrite(path, force: bool) -> None:
+    """Raise OutputExistsError if `path` is a folder, or an existing file and not `force`."""
+    if path.is_dir():
+        raise OutputExistsError(f"{path}: is a folder, not a file name")
+    if path.exists() and not force:
+        raise OutputExistsError(f"{path}: exists; use --force to overwrite")

@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import OutputExistsError, TrialError
+from armrobot.errors import TrialError, refuse_overwrite
 
-from .trial import Trial, infer_side, unit_of
+from .trial import Trial, infer_side, unit_of, write_atomically
 
 # Units an analog channel may declare, as factors to SI (Dexterit-E writes SI)
 UNIT_FACTORS = {"": 1.0, "rad": 1.0, "rad/s": 1.0, "rad/s^2": 1.0, "rad/s2": 1.0, "deg": math.pi / 180,
@@ -142,8 +142,7 @@ def write(path: str | Path, trial: Trial, force: bool = False, description: str 
     path = Path(path)
     if path.suffix != ".c3d":
         raise TrialError(f"{path}: a c3d file name must end with .c3d")
-    if path.exists() and not force:
-        raise OutputExistsError(f"{path}: exists; use --force to overwrite")
+    refuse_overwrite(path, force)
     steps = np.diff(trial.time)
     if np.abs(steps - steps.mean()).max() > 1e-9 * max(1.0, trial.time[-1]):
         raise TrialError(f"{trial.source}: c3d needs uniformly sampled time")
@@ -174,6 +173,4 @@ def write(path: str | Path, trial: Trial, force: bool = False, description: str 
         c.add_parameter("ARMROBOT", "SYNTHETIC", [str(x) for x in synthetic] if isinstance(synthetic, list) else str(synthetic))
     if description:
         c.add_parameter("ARMROBOT", "DESCRIPTION", description)
-    tmp = path.with_name(path.stem + ".part.c3d")
-    c.write(str(tmp))
-    tmp.replace(path)
+    write_atomically(path, lambda tmp: c.write(str(tmp)), path.with_name(path.stem + ".part.c3d"), force)

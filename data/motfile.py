@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import OutputExistsError, TrialError
+from armrobot.errors import TrialError
 
-from .trial import Trial, infer_side
+from .trial import Trial, infer_side, numeric_rows, write_atomically
 
 ANGULAR = ("Ang", "Vel", "Acc")
 
@@ -47,20 +47,10 @@ def read(path: str | Path, side: str | None = None) -> Trial:
     names = [n.strip() for n in names]
     if not names or names[0] != "time":
         raise TrialError(f"{path}: the first column must be 'time', got {names[:1]}")
-    rows = []
-    for k, line in enumerate(lines[end + 2:], start=end + 3):
-        if not line.strip():
-            continue
-        fields = line.split()
-        if len(fields) != len(names):
-            raise TrialError(f"{path}: line {k} has {len(fields)} fields, the labels {len(names)}")
-        try:
-            rows.append([float(x) for x in fields])
-        except ValueError:
-            raise TrialError(f"{path}: line {k} holds a field that is not a number") from None
-    if "nRows" in header and header["nRows"].isdigit() and int(header["nRows"]) != len(rows):
-        raise TrialError(f"{path}: header says nRows={header['nRows']}, the file has {len(rows)} rows")
-    table = np.array(rows, dtype=float).reshape(-1, len(names))
+    table = numeric_rows(path, ((k, line.split()) for k, line in enumerate(lines[end + 2:], start=end + 3)
+                                if line.strip()), len(names))
+    if "nRows" in header and header["nRows"].isdigit() and int(header["nRows"]) != len(table):
+        raise TrialError(f"{path}: header says nRows={header['nRows']}, the file has {len(table)} rows")
     scale = np.pi / 180.0 if degrees == "yes" else 1.0
     channels = {n: table[:, i] * (scale if _angular(n) else 1.0) for i, n in enumerate(names) if i > 0}
     return Trial(table[:, 0], channels, str(path), side or infer_side(channels, str(path)),
@@ -70,8 +60,6 @@ def read(path: str | Path, side: str | None = None) -> Trial:
 def write(path: str | Path, trial: Trial, in_degrees: bool = True, force: bool = False) -> None:
     """Write `trial` as an OpenSim storage file (angles in degrees when `in_degrees`)."""
     path = Path(path)
-    if path.exists() and not force:
-        raise OutputExistsError(f"{path}: exists; use --force to overwrite")
     names = list(trial.channels)
     scale = 180.0 / np.pi if in_degrees else 1.0
     cols = [trial.time] + [trial.channels[n] * (scale if _angular(n) else 1.0) for n in names]
@@ -79,6 +67,5 @@ def write(path: str | Path, trial: Trial, in_degrees: bool = True, force: bool =
             f"nColumns={len(names) + 1}", f"inDegrees={'yes' if in_degrees else 'no'}", "endheader",
             "\t".join(["time"] + names)]
     body = ["\t".join(repr(float(x)) for x in row) for row in np.column_stack(cols)]
-    tmp = path.with_name(path.name + ".part")
-    tmp.write_text("\n".join(head + body) + "\n")
-    tmp.replace(path)
+    write_atomically(path, lambda tmp: tmp.write_text("\n".join(head + body) + "\n"),
+                     path.with_name(path.name + ".part"), force)

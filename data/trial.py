@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import TrialError
+from armrobot.errors import TrialError, refuse_overwrite
 
 SIDES = {"right": "Right", "left": "Left"}
 
@@ -75,6 +76,30 @@ def check_samples(source: str, name: str, values: np.ndarray, time: np.ndarray |
         k = int(bad[0])
         at = f" (t = {time[k]:g} s)" if time is not None and np.isfinite(time[k]) else ""
         raise TrialError(f"{source}: channel {name!r} sample {k}{at} is not a finite number")
+
+
+def numeric_rows(source, rows, width: int) -> np.ndarray:
+    """Parse (line number, fields) pairs into a (rows, width) table; errors name the file and line."""
+    data = []
+    for k, fields in rows:
+        if len(fields) != width:
+            raise TrialError(f"{source}: line {k} has {len(fields)} fields, the header has {width}")
+        try:
+            data.append([float(x) for x in fields])
+        except ValueError:
+            raise TrialError(f"{source}: line {k} holds a field that is not a number") from None
+    return np.array(data, dtype=float).reshape(-1, width)
+
+
+def write_atomically(path: Path, write, temporary: Path, force: bool) -> None:
+    """Write through `write(temporary)` then move it onto `path`, so a failed write leaves
+    whatever was at `path` untouched; an existing `path` needs `force`."""
+    refuse_overwrite(path, force)
+    try:
+        write(temporary)
+        temporary.replace(path)
+    except OSError as e:
+        raise TrialError(f"{path}: cannot write: {e.strerror}") from None
 
 
 def unit_of(name: str) -> str:

@@ -21,7 +21,7 @@ import uuid
 from pathlib import Path
 
 import armrobot
-from armrobot.errors import ArmrobotError, OutputExistsError
+from armrobot.errors import ArmrobotError, refuse_overwrite
 from armrobot.models import library
 from armrobot.models.description import read_json_object
 from armrobot.models.robots.params import bundled
@@ -65,8 +65,7 @@ def build_fmu(robot: str, out: str | Path, side: str = "right", arm: str = "none
     out = Path(out)
     if out.suffix != ".fmu":
         raise ArmrobotError(f"{out}: an FMU file name must end with .fmu")
-    if out.exists() and not force:
-        raise OutputExistsError(f"{out}: exists; use --force to overwrite")
+    refuse_overwrite(out, force)
     if robot not in library.ROBOTS:
         raise ArmrobotError(f"build-fmu: unknown robot {robot!r}; bundled robots: {', '.join(library.ROBOTS)}")
     if arm not in ARM_OPTIONS:

@@ -16,7 +16,7 @@ from pathlib import Path
 import jsonschema
 import numpy as np
 
-from armrobot.errors import DescriptionError, OutputExistsError
+from armrobot.errors import DescriptionError, refuse_overwrite
 
 from .constraints import LoopConstraint
 from .forces import Actuator, JointFriction, PassiveMoment
@@ -272,6 +272,5 @@ def load(path: str | Path) -> ModelDescription:
 def save(desc: ModelDescription, path: str | Path, force: bool = False) -> None:
     """Write `desc` as JSON; an existing file is kept unless `force`."""
     path = Path(path)
-    if path.exists() and not force:
-        raise OutputExistsError(f"{path}: exists; use --force to overwrite")
+    refuse_overwrite(path, force)
     path.write_text(json.dumps(desc.to_dict(), indent=1) + "\n")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import OutputExistsError
+from armrobot.errors import refuse_overwrite
 
 from .description import ModelDescription
 from .interfaces import GROUND
@@ -32,8 +32,7 @@ def draw(desc: ModelDescription, values: dict[str, float], path: str | Path, for
     import matplotlib.pyplot as plt
 
     path = Path(path)
-    if path.exists() and not force:
-        raise OutputExistsError(f"{path}: exists; use --force to overwrite")
+    refuse_overwrite(path, force)
     poses = body_poses(desc, values)
     fig, ax = plt.subplots(figsize=(8, 8))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
