@@ -10,7 +10,7 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-$(STAMP): $(BIN)/python pyproject.toml
+$(STAMP): $(BIN)/python pyproject.toml setup.py $(wildcard fmu/native/*.c fmu/native/*.h)
 	$(BIN)/python -m pip install --quiet -e ".[test]"
 	touch $(STAMP)
 

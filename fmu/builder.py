@@ -1,9 +1,11 @@
 """Building co-simulation FMUs of a bundled robot (with or without the arm).
 
-The FMU holds the slave (pythonfmu for FMI 2.0, pythonfmu3 for FMI 3.0), the audited
-model description, how it was built, and armrobot's runtime code, so that it runs on
-any machine with a Python that has armrobot's third-party runtime dependencies
-(exudyn, numpy, scipy, jsonschema) — without armrobot's source tree.
+The FMU holds armrobot's FMI binary (``fmu/native``, built when armrobot is installed),
+the audited model description, how it was built, and armrobot's runtime code, so that
+it runs on any machine with a Python that has armrobot's third-party runtime
+dependencies (exudyn, numpy, scipy, jsonschema) — without armrobot's source tree.
+The binary calls :mod:`armrobot.fmu.slave` in the importer's own Python (or in the
+building Python's libpython when the importer has none).
 
 ``--arm``: ``none`` (robot alone), ``passive`` (the subject's arm, relaxed: passive joint
 moments on, no arm inputs), ``active`` (the arm with torque inputs on elv_angle and
@@ -12,12 +14,16 @@ elbow_flexion, no passive moments).
 
 from __future__ import annotations
 
+import importlib
+import importlib.machinery
 import json
+import platform
 import re
-import shutil
 import sys
+import sysconfig
 import tempfile
 import uuid
+import zipfile
 from pathlib import Path
 
 import armrobot
@@ -27,10 +33,12 @@ from armrobot.models.description import read_json_object
 from armrobot.models.robots.params import bundled
 from armrobot.plant.audit import audit
 
+from .modeldescription import model_description
 from .unit import BUILD_FILE, DESCRIPTION_FILE
 
 ARM_OPTIONS = ("none", "passive", "active")
 HERE = Path(__file__).resolve().parent
+CONFIG_FILE = "armrobot_fmu.txt"  # read by the binary (fmu/native/bridge.c): module=, libpython=, home=
 RUNTIME_PACKAGES = ("models", "plant", "data", "controllers", "fmu")
 
 
@@ -41,22 +49,22 @@ def _renamed(code: str, package: str) -> str:
     return code.replace('resources.files("armrobot.', f'resources.files("{package}.')
 
 
-def _copy_runtime(dest: Path, package: str) -> None:
-    """armrobot's code, as installed, under dest/`package`, a package name of this build's own:
-    FMUs of other builds in the same process keep their own code (and their own folders)."""
-    import importlib
-
+def _runtime(package: str):
+    """(path, text) of armrobot's runtime modules and data as installed, renamed to `package`,
+    a package name of this build's own: FMUs of other builds in the same process keep their
+    own code (and their own folders)."""
     root = Path(armrobot.__file__).resolve().parent
-    target = dest / package
-    target.mkdir(parents=True)
     for f in ("__init__.py", "errors.py"):
-        shutil.copy2(root / f, target / f)
-    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "bundled", "*.c3d")
+        yield f, _renamed((root / f).read_text(), package)
     for name in RUNTIME_PACKAGES:
         source = Path(importlib.import_module(f"armrobot.{name}").__file__).resolve().parent
-        shutil.copytree(source, target / name, ignore=ignore)
-    for f in target.rglob("*.py"):
-        f.write_text(_renamed(f.read_text(), package))
+        for f in sorted(source.rglob("*")):
+            relative = f.relative_to(source)
+            if f.is_dir() or "__pycache__" in relative.parts or "bundled" in relative.parts or f.suffix not in (
+                    ".py", ".json"):
+                continue
+            text = f.read_text()
+            yield f"{name}/{relative.as_posix()}", _renamed(text, package) if f.suffix == ".py" else text
 
 
 def build_fmu(robot: str, out: str | Path, side: str = "right", arm: str = "none", fmi: int = 2,
@@ -85,42 +93,63 @@ def build_fmu(robot: str, out: str | Path, side: str = "right", arm: str = "none
     module = library.ROBOTS[robot]
     base = params if params is not None else {k: v for k, v in bundled(module.DEFAULT_PARAMETERS).items()
                                               if not k.startswith("_")}
+    token = uuid.uuid4()
+    tag = token.hex[:12]
     build = {"robot": robot, "side": side, "arm": arm, "fmi": fmi, "parameters": base,
-             "fit_to_subject": params is None, "armrobot_version": armrobot.__version__}
-    with tempfile.TemporaryDirectory(prefix="armrobot_fmu_") as tmp:
-        stage = Path(tmp)
-        (stage / BUILD_FILE).write_text(json.dumps(build, indent=1))
-        (stage / DESCRIPTION_FILE).write_text(json.dumps(desc.to_dict(), indent=1))
-        tag = uuid.uuid4().hex[:12]
-        package = f"armrobot_{tag}"
-        script = stage / "src"
-        script.mkdir()
-        _copy_runtime(script / "armrobot_runtime", package)  # beside the slave: pythonfmu imports it from there
-        # module and package names of its own, so that FMUs of different builds can share a process
-        slave = script / f"armrobot_plant_{tag}.py"
-        slave.write_text(_renamed((HERE / ("slave_fmi2.py" if fmi == 2 else "slave_fmi3.py")).read_text(), package))
-        files = [stage / BUILD_FILE, stage / DESCRIPTION_FILE, script / "armrobot_runtime"]
-        built = stage / "dist"
-        if fmi == 2:
-            from pythonfmu.builder import FmuBuilder
-
-            path = FmuBuilder.build_FMU(slave, built, project_files=files, canGetAndSetFMUstate=True,
-                                        canSerializeFMUstate=True)
-        else:
-            from pythonfmu3.builder import FmuBuilder
-
-            path = FmuBuilder.build_FMU(slave, built, project_files=files, canGetAndSetFMUState=True,
-                                        canSerializeFMUState=True)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        shutil.move(str(path), str(out))
-        _forget(package, slave.stem, stage)
+             "fit_to_subject": params is None, "armrobot_version": armrobot.__version__,
+             "token": "{" + str(token) + "}", "model_name": desc.label,
+             "python": _python()}
+    identifier = _model_identifier(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile(dir=out.parent, prefix=f".{out.name}.", delete=False) as tmp:
+        partial = Path(tmp.name)
+    try:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:
+            fmu.writestr("modelDescription.xml", model_description(build, identifier))
+            fmu.write(_binary(fmi), f"{_platform_folder(fmi)}/{identifier}.so")
+            package = f"armrobot_{tag}"
+            fmu.writestr(f"resources/{CONFIG_FILE}", (f"module={package}.fmu.slave\n"
+                                                      f"libpython={_libpython()}\nhome={sys.base_prefix}\n"))
+            fmu.writestr(f"resources/{BUILD_FILE}", json.dumps(build, indent=1))
+            fmu.writestr(f"resources/{DESCRIPTION_FILE}", json.dumps(desc.to_dict(), indent=1))
+            for name, code in _runtime(package):
+                fmu.writestr(f"resources/{package}/{name}", code)
+        partial.replace(out)  # a complete FMU or none: nothing half-written under the user's name
+    finally:
+        partial.unlink(missing_ok=True)
     return out
 
 
-def _forget(package: str, module: str, stage: Path) -> None:
-    """Drop what building imported from the staging folder, which is about to vanish, so that
-    an FMU built and then run in the same process imports its own unpacked copy."""
-    for name in list(sys.modules):
-        if name in (package, module) or name.startswith(package + "."):
-            del sys.modules[name]
-    sys.path[:] = [p for p in sys.path if not p.startswith(str(stage))]
+def _model_identifier(out: Path) -> str:
+    """The FMU file's stem as a C identifier (the binary's name)."""
+    name = re.sub(r"\W", "_", out.stem)
+    return name if re.match(r"[A-Za-z_]", name) else f"armrobot_{name}"
+
+
+def _platform_folder(fmi: int) -> str:
+    """The binaries/ folder of this platform (the binary is built for Linux on x86-64 only)."""
+    if sys.platform != "linux" or platform.machine() != "x86_64":
+        raise ArmrobotError(f"build-fmu: FMUs are built on Linux x86-64 only, not {sys.platform} {platform.machine()}")
+    return "binaries/linux64" if fmi == 2 else "binaries/x86_64-linux"
+
+
+def _binary(fmi: int) -> Path:
+    """The FMI `fmi` binary built with armrobot (setup.py, fmu/native)."""
+    found = [p for suffix in importlib.machinery.EXTENSION_SUFFIXES for p in HERE.glob(f"_fmi{fmi}_binary{suffix}")]
+    if not found:
+        raise ArmrobotError(f"build-fmu: the FMI {fmi} binary (_fmi{fmi}_binary) is missing from {HERE}; "
+                            "reinstall armrobot (pip install .) with a C compiler present")
+    return found[0]
+
+
+def _libpython() -> str:
+    """This Python's shared library, for importers with no Python of their own ('' if static)."""
+    if not sysconfig.get_config_var("Py_ENABLE_SHARED"):
+        return ""
+    return str(Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY"))
+
+
+def _python() -> dict:
+    """The building Python, recorded so that an FMU can say what it was built with."""
+    site = [p for p in sys.path if p.endswith("site-packages") and Path(p).is_dir()]
+    return {"executable": sys.executable, "version": sys.version.split()[0], "site_packages": site}

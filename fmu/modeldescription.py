@@ -1,60 +1,139 @@
-"""Completing the modelDescription.xml that pythonfmu / pythonfmu3 write: units and the
-full ModelStructure (outputs without direct feedthrough; initial unknowns that depend
-on the parameters)."""
+"""modelDescription.xml of a plant FMU, FMI 2.0 or 3.0, from the unit's interface.
+
+Inputs are continuous, outputs continuous and calculated, parameters fixed and exact
+(with their ranges). Outputs have no direct feedthrough (their dependencies are empty:
+they are the plant's state, which a held input changes only over a step); their initial
+values depend on every parameter.
+"""
 
 from __future__ import annotations
 
-from xml.etree.ElementTree import Element, SubElement
+import datetime
+from xml.etree.ElementTree import Element, SubElement, indent, tostring
+
+import armrobot
+
+from .unit import Variable, value_references
 
 UNITS = {  # SI base-unit exponents
     "rad": {"rad": "1"}, "rad/s": {"rad": "1", "s": "-1"}, "N.m": {"kg": "1", "m": "2", "s": "-2"},
     "N": {"kg": "1", "m": "1", "s": "-2"}, "m": {"m": "1"}, "s": {"s": "1"}, "kg": {"kg": "1"},
     "N.m.s/rad": {"kg": "1", "m": "2", "s": "-1", "rad": "-1"},
 }
+LOG_CATEGORIES = {"logStatusError": "errors: refused calls, values and parameters, failed assembly",
+                  "logInfo": "instantiation and initialisation"}
+DEFAULT_EXPERIMENT = {"startTime": "0.0", "stopTime": "2.0", "stepSize": "0.001"}
 
 
-def _unit_definitions(units: set[str]) -> Element:
-    node = Element("UnitDefinitions")
-    for u in sorted(units):
-        unit = SubElement(node, "Unit", {"name": u})
-        SubElement(unit, "BaseUnit", UNITS[u])
-    return node
+def _text(value) -> str:
+    return ("true" if value else "false") if isinstance(value, bool) else (repr(value) if isinstance(value, float)
+                                                                          else str(value))
 
 
-def complete_fmi2(root: Element, unit) -> Element:
-    """Add units and InitialUnknowns (with dependencies) to an FMI 2.0 description."""
-    variables = root.find("ModelVariables")
-    index = {sv.get("name"): i + 1 for i, sv in enumerate(variables)}
-    for sv in variables:
-        v = unit.variables[sv.get("name")]
-        real = sv.find("Real")
-        if v.unit and real is not None:
-            real.set("unit", v.unit)
-    used = {v.unit for v in unit.variables.values() if v.unit}
-    root.insert(list(root).index(root.find("CoSimulation")) + 1, _unit_definitions(used))
-    parameters = " ".join(str(index[v.name]) for v in unit.variables.values() if v.causality == "parameter")
-    structure = root.find("ModelStructure")
-    outputs = structure.find("Outputs")
-    for u in outputs:
-        u.set("dependencies", "")
-    initial = SubElement(structure, "InitialUnknowns")
-    for name, v in unit.variables.items():
-        if v.causality == "output":
-            SubElement(initial, "Unknown", {"index": str(index[name]), "dependencies": parameters,
-                                            "dependenciesKind": " ".join(["dependent"] * len(parameters.split()))})
-    return root
+def _header(root: Element, build: dict, model_identifier: str, fmi: int) -> None:
+    cosim = SubElement(root, "CoSimulation", {
+        "modelIdentifier": model_identifier, "canHandleVariableCommunicationStepSize": "true",
+        "canGetAndSetFMUstate" if fmi == 2 else "canGetAndSetFMUState": "true",
+        "canSerializeFMUstate" if fmi == 2 else "canSerializeFMUState": "true"})
+    if fmi == 2:
+        cosim.set("canNotUseMemoryManagementFunctions", "true")
+        cosim.set("canInterpolateInputs", "false")
+    used = {v.unit for v in value_references(build).values() if v.unit} | ({"s"} if fmi == 3 else set())  # s: time
+    units = SubElement(root, "UnitDefinitions")
+    for u in sorted(used):
+        SubElement(SubElement(units, "Unit", {"name": u}), "BaseUnit", UNITS[u])
+    categories = SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES.items():
+        SubElement(categories, "Category", {"name": name, "description": text})
+    SubElement(root, "DefaultExperiment", DEFAULT_EXPERIMENT)
 
 
-def complete_fmi3(root: Element, unit) -> Element:
-    """Add InitialUnknowns (with dependencies) and output dependencies to an FMI 3.0 description."""
-    variables = root.find("ModelVariables")
-    refs = {sv.get("name"): sv.get("valueReference") for sv in variables}
-    parameters = " ".join(refs[v.name] for v in unit.variables.values() if v.causality == "parameter")
-    structure = root.find("ModelStructure")
-    for out in structure.findall("Output"):
-        out.set("dependencies", "")
+def _attributes(v: Variable) -> dict:
+    if v.causality == "output":
+        return {"causality": "output", "variability": "continuous", "initial": "calculated"}
+    if v.causality == "input":
+        return {"causality": "input", "variability": "continuous"}
+    return {"causality": "parameter", "variability": "fixed", "initial": "exact"}
+
+
+def _type_attributes(v: Variable) -> dict:
+    out = {}
+    if v.kind == "real" and v.unit:
+        out["unit"] = v.unit
+    if v.low is not None:
+        out.update(min=_text(float(v.low)), max=_text(float(v.high)))
+    return out
+
+
+def _fmi2(build: dict, model_identifier: str) -> Element:
+    root = Element("fmiModelDescription", _root_attributes(build, 2))
+    _header(root, build, model_identifier, 2)
+    variables = SubElement(root, "ModelVariables")
+    index = {}
+    for k, (vr, v) in enumerate(value_references(build).items()):
+        index[v.name] = k + 1  # FMI 2.0 ModelStructure counts ScalarVariables from 1
+        sv = SubElement(variables, "ScalarVariable", {"name": v.name, "valueReference": str(vr),
+                                                      **({"description": v.description} if v.description else {}),
+                                                      **_attributes(v)})
+        typed = SubElement(sv, {"real": "Real", "boolean": "Boolean", "string": "String"}[v.kind], _type_attributes(v))
+        if v.causality != "output":
+            typed.set("start", _text(v.start))
+    structure = SubElement(root, "ModelStructure")
+    outputs = [v.name for v in value_references(build).values() if v.causality == "output"]
+    parameters = " ".join(str(index[v.name]) for v in value_references(build).values() if v.causality == "parameter")
+    node = SubElement(structure, "Outputs")
+    for name in outputs:
+        SubElement(node, "Unknown", {"index": str(index[name]), "dependencies": ""})
+    node = SubElement(structure, "InitialUnknowns")
     kinds = " ".join(["dependent"] * len(parameters.split()))
-    for unknown in structure.findall("InitialUnknown"):
-        unknown.set("dependencies", parameters)
-        unknown.set("dependenciesKind", kinds)
+    for name in outputs:
+        SubElement(node, "Unknown", {"index": str(index[name]), "dependencies": parameters, "dependenciesKind": kinds})
     return root
+
+
+def _fmi3(build: dict, model_identifier: str) -> Element:
+    root = Element("fmiModelDescription", _root_attributes(build, 3))
+    _header(root, build, model_identifier, 3)
+    variables = SubElement(root, "ModelVariables")
+    SubElement(variables, "Float64", {"name": "time", "valueReference": "0", "causality": "independent",
+                                      "variability": "continuous", "description": "simulation time", "unit": "s"})
+    for vr, v in value_references(build).items():
+        tag = {"real": "Float64", "boolean": "Boolean", "string": "String"}[v.kind]
+        attributes = {"name": v.name, "valueReference": str(vr),
+                      **({"description": v.description} if v.description else {}), **_attributes(v),
+                      **_type_attributes(v)}
+        node = SubElement(variables, tag, attributes)
+        if v.causality != "output":
+            if v.kind == "string":
+                SubElement(node, "Start", {"value": v.start})
+            else:
+                node.set("start", _text(v.start))
+    structure = SubElement(root, "ModelStructure")
+    refs = value_references(build)
+    parameters = " ".join(str(vr) for vr, v in refs.items() if v.causality == "parameter")
+    kinds = " ".join(["dependent"] * len(parameters.split()))
+    outputs = [vr for vr, v in refs.items() if v.causality == "output"]
+    for vr in outputs:
+        SubElement(structure, "Output", {"valueReference": str(vr), "dependencies": ""})
+    for vr in outputs:
+        SubElement(structure, "InitialUnknown", {"valueReference": str(vr), "dependencies": parameters,
+                                                 "dependenciesKind": kinds})
+    return root
+
+
+def _root_attributes(build: dict, fmi: int) -> dict:
+    return {"fmiVersion": "2.0" if fmi == 2 else "3.0", "modelName": build["model_name"],
+            "guid" if fmi == 2 else "instantiationToken": build["token"],
+            "description": "Kinarm exoskeleton (and arm) closed-chain plant, Exudyn inside",
+            "author": "armrobot", "version": armrobot.__version__,
+            "generationTool": f"armrobot {armrobot.__version__}",
+            "generationDateAndTime": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+            "variableNamingConvention": "structured",
+            **({"numberOfEventIndicators": "0"} if fmi == 2 else {})}
+
+
+def model_description(build: dict, model_identifier: str) -> bytes:
+    """modelDescription.xml (UTF-8) of an FMU of `build` (FMI version `build["fmi"]`)."""
+    root = (_fmi2 if build["fmi"] == 2 else _fmi3)(build, model_identifier)
+    indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8") + b"\n"

@@ -93,6 +93,11 @@ def interface(build: dict) -> list[Variable]:
     return out
 
 
+def value_references(build: dict) -> dict[int, Variable]:
+    """Value reference -> variable, equal in FMI 2.0 and 3.0 (where 0 is ``time``)."""
+    return {k + 1: v for k, v in enumerate(interface(build))}
+
+
 ARM_COORDINATES = ("elv_angle", "shoulder_elv", "shoulder_rot", "elbow_flexion", "pro_sup", "deviation", "flexion")
 
 
@@ -244,7 +249,7 @@ class PlantUnit:
         self._loads = dict(state.get("loads", {}))
         if state["initialized"]:
             if self.plant is None:
-                        self.plant = Plant(self.description())
+                self.plant = Plant(self.description())
             self.q, self.v = np.array(state["q"]), np.array(state["v"])
         else:
             self.plant, self.q, self.v = None, None, None

@@ -46,7 +46,7 @@ def fmus(tmp_path_factory):
 class Instance:
     """A co-simulation instance of either FMI version through fmpy, by variable name."""
 
-    def __init__(self, path: Path, name: str = "plant", parameters: dict | None = None):
+    def __init__(self, path: Path, name: str = "plant", parameters: dict | None = None, initialize: bool = True):
         self.md = read_model_description(path)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.fmi3 = self.md.fmiVersion.startswith("3")
@@ -60,9 +60,10 @@ class Instance:
             self.fmu.enterInitializationMode()
             for k, v in (parameters or {}).items():
                 self.set(k, v)
-            self.fmu.exitInitializationMode()
+            if initialize:
+                self.fmu.exitInitializationMode()
         except FMICallException:
-            self.fmu.freeInstance()  # an instance left to the garbage collector can crash the process
+            self.fmu.freeInstance()
             raise
 
     def set(self, name, value):
@@ -140,6 +141,7 @@ def test_second_importer_libcosim_gives_fmpys_outputs(fmus):
 def test_fmi3_gives_the_fmi2_outputs(fmus):
     a, b = Instance(fmus[2, "none"]), Instance(fmus[3, "none"])
     np.testing.assert_allclose(b.run(), a.run(), rtol=0, atol=1e-12)
+    assert b.fmu.getFloat64([0])[0] == pytest.approx(STEPS * H)  # FMI 3.0's time variable
     a.close(), b.close()
 
 
@@ -216,7 +218,7 @@ def test_rollback_and_serialised_state(fmus, fmi):
     restored = (f.fmu.deserializeFMUState if f.fmi3 else f.fmu.deSerializeFMUstate)(blob)
     (f.fmu.setFMUState if f.fmi3 else f.fmu.setFMUstate)(restored)
     np.testing.assert_array_equal(f.run(steps=2, start=1), first)
-    for s in (state, restored):  # pythonfmu 0.7 can corrupt the heap when serialised states outlive the instance
+    for s in (state, restored):
         (f.fmu.freeFMUState if f.fmi3 else f.fmu.freeFMUstate)(s)
     f.close()
 
@@ -237,41 +239,105 @@ def test_two_instances_are_independent_and_reset_works(fmus):
         x.close()
 
 
+def _refused(call) -> int:
+    with pytest.raises(FMICallException) as e:
+        call()
+    return e.value.status
+
+
 def test_nan_input_gives_an_error_status_and_a_log_message(fmus, capfd):
     for fmi in (2, 3):
         f = Instance(fmus[fmi, "none"])
-        f.set("robot.motor2.tau", float("inf"))
-        with pytest.raises(FMICallException) as e:
-            f.fmu.doStep(0.0, H)
-        assert e.value.status in (2, 3)  # FMI 2: fmi2Discard (pythonfmu's refused step), FMI 3: fmi3Error
-        assert "robot.motor2.tau = inf is not finite" in capfd.readouterr().out
+        assert _refused(lambda: f.set("robot.motor2.tau", float("inf"))) == 3  # fmi2Error / fmi3Error
+        assert "robot.motor2.tau = inf is not a finite number" in capfd.readouterr().out
+        assert _refused(lambda: f.set("robot.motor1.tau", float("nan"))) == 3
+        assert "robot.motor1.tau = nan is not a finite number" in capfd.readouterr().out
         f.close()
 
 
-def test_assembly_failure_and_bad_parameters_at_initialisation(fmus, capfd):
-    # errors are logged at initialisation and every doStep is then refused with an error status;
-    # no Python exception reaches pythonfmu (it would turn it into fmiFatal)
+def test_assembly_failure_gives_an_error_status_naming_the_coordinate(fmus, capfd):
     for fmi in (2, 3):
-        bad = Instance(fmus[fmi, "active"], parameters={"robot.elbow.phi_start": 2.5})  # 143° > the arm's 130°
-        assert "cannot assemble" in capfd.readouterr().out
-        with pytest.raises(FMICallException) as e:
-            bad.fmu.doStep(0.0, H)
-        assert e.value.status in (2, 3) and "not initialised" in capfd.readouterr().out
-        bad.close()
-        bad = Instance(fmus[fmi, "none"], parameters={"solver.step_size": 5.0, "side": "middle"})
+        # 143° at the elbow is beyond the arm's 130°: the coupled chain cannot assemble
+        assert _refused(lambda: Instance(fmus[fmi, "active"], parameters={"robot.elbow.phi_start": 2.5})) == 3
         out = capfd.readouterr().out
-        assert "solver.step_size = 5.0 is outside" in out and "side = 'middle'" in out
-        with pytest.raises(FMICallException):
-            bad.fmu.doStep(0.0, H)
-        bad.close()
-    f = Instance(fmus[2, "none"])
-    f.set("solver.step_size", 1e-3)  # a parameter after initialisation is refused and logged
+        assert "cannot assemble" in out and "'arm.elbow_flexion' = 143.2 deg outside its range [0, 130]" in out
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_unknown_and_out_of_range_parameters_give_error_statuses(fmus, capfd, fmi):
+    for name, value, message in [("solver.step_size", 5.0, "solver.step_size = 5.0 is outside [1e-06, 0.1] s"),
+                                 ("side", "middle", "side = 'middle': expected 'right' or 'left'"),
+                                 ("robot.elbow.phi_start", -1.0, "robot.elbow.phi_start = -1.0 is outside")]:
+        assert _refused(lambda: Instance(fmus[fmi, "none"], parameters={name: value})) == 3
+        assert message in capfd.readouterr().out
+    f = Instance(fmus[fmi, "none"])
+    setter = f.fmu.setFloat64 if f.fmi3 else f.fmu.setReal
+    assert _refused(lambda: setter([9999], [1.0])) == 3
+    assert "no variable has value reference 9999" in capfd.readouterr().out
+    assert _refused(lambda: setter([f.vr["robot.hand.x"]], [1.0])) == 3
+    assert "'robot.hand.x' is not an input or parameter" in capfd.readouterr().out
+    assert _refused(lambda: f.set("solver.step_size", 1e-3)) == 3  # parameters are fixed once initialised
     assert "fixed after initialisation" in capfd.readouterr().out
-    f.fmu.doStep(0.0, H)  # the unit itself is still fine
     f.close()
-    g = Instance(fmus[2, "none"])
-    with pytest.raises(FMICallException):
-        g.fmu.setReal([9999], [1.0])  # no such variable: pythonfmu's own check (fmi2Fatal)
+    # a refused parameter keeps the instance out of Step Mode, with the reason
+    g = Instance(fmus[fmi, "none"], initialize=False)
+    assert _refused(lambda: g.set("solver.step_size", 0.0)) == 3
+    assert _refused(g.fmu.exitInitializationMode) == 3
+    assert "parameter(s) solver.step_size refused" in capfd.readouterr().out
+    g.fmu.freeInstance()
+
+
+def test_a_wrong_token_and_a_python_without_exudyn_are_refused_at_instantiation(fmus, tmp_path):
+    md = read_model_description(fmus[2, "none"])
+    script = tmp_path / "run.py"
+    script.write_text(f"""
+import sys
+if sys.argv[1] == "no-exudyn":
+    sys.modules["exudyn"] = None  # as if exudyn were not installed
+from fmpy.fmi2 import FMU2Slave
+from fmpy import extract
+fmu = FMU2Slave(guid=sys.argv[2], unzipDirectory=extract({str(fmus[2, "none"])!r}), modelIdentifier={md.coSimulation.modelIdentifier!r})
+try:
+    fmu.instantiate()
+except Exception as e:
+    print("refused:", e)
+""")
+    for case, guid, message in [("no-exudyn", md.guid, "lacks exudyn; install armrobot's runtime dependencies"),
+                                ("token", "{00000000-0000-0000-0000-000000000000}", "is not this FMU's")]:
+        run = subprocess.run([sys.executable, str(script), case, guid], capture_output=True, text=True, timeout=300)
+        assert run.returncode == 0 and "refused:" in run.stdout, run.stdout + run.stderr
+        assert "cannot instantiate" in run.stdout and message in run.stdout, run.stdout
+
+
+def test_states_left_unfreed_do_not_harm_the_importer(fmus):
+    for _ in range(3):
+        f = Instance(fmus[2, "active"])
+        f.run(steps=2)
+        state = f.fmu.getFMUstate()
+        f.fmu.deSerializeFMUstate(f.fmu.serializeFMUstate(state))
+        assert _refused(lambda: f.set("robot.motor1.tau", float("nan"))) == 3
+        f.close()  # states still held: they are plain memory of the binary's, freed or not
+    assert np.isfinite(Instance(fmus[2, "none"]).run(steps=2)).all()
+
+
+def test_an_importer_without_python_runs_the_fmu(fmus, tmp_path):
+    """A C importer with no Python in its process: the FMU binary starts the building Python's
+    libpython and finds armrobot's dependencies in the recorded site-packages."""
+    exe = tmp_path / "fmi2_importer"
+    subprocess.run(["cc", "-std=c11", "-D_DEFAULT_SOURCE", "-O1", "-o", str(exe),
+                    str(Path(__file__).parent / "native" / "fmi2_importer.c"), "-ldl", "-lm"], check=True)
+    md = read_model_description(fmus[2, "none"])
+    folder = Path(extract(fmus[2, "none"]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    refs = [str(vr[n]) for n in ("robot.motor1.tau", "robot.motor2.tau", "robot.motor1.phi", "robot.motor2.phi")]
+    run = subprocess.run([str(exe), str(folder / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"),
+                          (folder / "resources").as_uri(), md.guid, "50", str(H), *refs],
+                         capture_output=True, text=True, timeout=300, env={"PATH": "/usr/bin:/bin"})
+    assert run.returncode == 0, run.stderr
+    native = np.loadtxt(run.stdout.splitlines())
+    fmpy = Instance(fmus[2, "none"])
+    np.testing.assert_allclose(native, fmpy.run(steps=50)[:, :2], rtol=0, atol=1e-12)
+    fmpy.close()
 
 
 def test_subject_and_side_parameters_rebuild_the_model(fmus):
