@@ -358,3 +358,12 @@ def test_build_refuses_a_model_that_fails_its_dof_audit(tmp_path):
     with pytest.raises(ArmrobotError, match="fails its DOF audit, FMU refused"):
         build_fmu("kinarm-exo-4link", tmp_path / "bad.fmu", parameters=params)
     assert not (tmp_path / "bad.fmu").exists()
+
+
+@pytest.mark.parametrize("example", ["fmu_with_fmpy.py", "fmu_with_libcosim.py"])
+def test_the_readme_examples_run(fmus, example):
+    script = Path(__file__).parents[1] / "examples" / example
+    run = subprocess.run([sys.executable, str(script), str(fmus[2, "passive"])], capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "t = 1.00" in run.stdout or "t = 1.000" in run.stdout, run.stdout
