@@ -21,7 +21,8 @@ UNITS = {  # SI base-unit exponents
     "N.m.s/rad": {"kg": "1", "m": "2", "s": "-1", "rad": "-1"},
 }
 LOG_CATEGORIES = {"logStatusError": "errors: refused calls, values and parameters, failed assembly",
-                  "logInfo": "instantiation and initialisation"}
+                  "logStatusFatal": "the FMU cannot start: no Python, missing dependencies, wrong token",
+                  "logStatusWarning": "warnings", "logInfo": "instantiation and initialisation"}
 DEFAULT_EXPERIMENT = {"startTime": "0.0", "stopTime": "2.0", "stepSize": "0.001"}
 
 

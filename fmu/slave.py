@@ -42,7 +42,8 @@ def instantiate(resources: str, instance_name: str, token: str, fmi_version: int
     build = json.loads((Path(resources) / "armrobot_build.json").read_text())
     if token != build["token"]:
         raise RuntimeError(f"instantiation token {token!r} is not this FMU's {build['token']!r}")
-    if missing_dependencies():
+    same_python = build["python"]["version"].split(".")[:2] == sys.version.split()[0].split(".")[:2]
+    if missing_dependencies() and same_python:
         # an interpreter the binary started itself knows nothing of the builder's environment:
         # its site-packages are the best guess on the machine the FMU was built on
         sys.path.extend(p for p in build["python"]["site_packages"] if Path(p).is_dir() and p not in sys.path)
@@ -177,6 +178,10 @@ class Slave:
         if not math.isclose(current_time, self.unit.time, rel_tol=0, abs_tol=1e-9 * max(1.0, abs(current_time))):
             return self._error(f"doStep from t = {current_time!r} s, but the FMU is at t = {self.unit.time!r} s")
         return self._guarded(self.unit.do_step, current_time, step_size)
+
+    def current_time(self) -> tuple[int, bytes]:
+        """Where the last successful step ended (s)."""
+        return OK, struct.pack("d", self.unit.time)
 
     def terminate(self) -> tuple[int, bytes]:
         self.unit.release()  # the Exudyn system goes; final values stay readable

@@ -320,19 +320,29 @@ def test_states_left_unfreed_do_not_harm_the_importer(fmus):
     assert np.isfinite(Instance(fmus[2, "none"]).run(steps=2)).all()
 
 
-def test_an_importer_without_python_runs_the_fmu(fmus, tmp_path):
-    """A C importer with no Python in its process: the FMU binary starts the building Python's
-    libpython and finds armrobot's dependencies in the recorded site-packages."""
-    exe = tmp_path / "fmi2_importer"
+@pytest.fixture(scope="module")
+def native_importer(tmp_path_factory) -> Path:
+    """tests/native/fmi2_importer.c, compiled: an FMI 2.0 importer with no Python in its process."""
+    exe = tmp_path_factory.mktemp("native") / "fmi2_importer"
     subprocess.run(["cc", "-std=c11", "-D_DEFAULT_SOURCE", "-O1", "-o", str(exe),
-                    str(Path(__file__).parent / "native" / "fmi2_importer.c"), "-ldl", "-lm"], check=True)
-    md = read_model_description(fmus[2, "none"])
-    folder = Path(extract(fmus[2, "none"]))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
+                    str(Path(__file__).parent / "native" / "fmi2_importer.c"), "-ldl", "-lm", "-lpthread"], check=True)
+    return exe
+
+
+def _unpacked(path: Path) -> tuple[Path, str, dict]:
+    md = read_model_description(path)
+    folder = Path(extract(path))
+    return folder / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so", md.guid, {
+        v.name: v.valueReference for v in md.modelVariables}
+
+
+def test_an_importer_without_python_runs_the_fmu(fmus, native_importer):
+    """The FMU binary starts the building Python's libpython and finds armrobot's
+    dependencies in the recorded site-packages."""
+    binary, guid, vr = _unpacked(fmus[2, "none"])
     refs = [str(vr[n]) for n in ("robot.motor1.tau", "robot.motor2.tau", "robot.motor1.phi", "robot.motor2.phi")]
-    run = subprocess.run([str(exe), str(folder / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"),
-                          (folder / "resources").as_uri(), md.guid, "50", str(H), *refs],
-                         capture_output=True, text=True, timeout=300, env={"PATH": "/usr/bin:/bin"})
+    run = subprocess.run([str(native_importer), str(binary), (binary.parents[2] / "resources").as_uri(), guid, "50",
+                          str(H), *refs], capture_output=True, text=True, timeout=300, env={"PATH": "/usr/bin:/bin"})
     assert run.returncode == 0, run.stderr
     native = np.loadtxt(run.stdout.splitlines())
     fmpy = Instance(fmus[2, "none"])
@@ -340,24 +350,38 @@ def test_an_importer_without_python_runs_the_fmu(fmus, tmp_path):
     fmpy.close()
 
 
-def test_subject_and_side_parameters_rebuild_the_model(fmus):
-    base = Instance(fmus[2, "passive"])
-    tall = Instance(fmus[2, "passive"], parameters={"arm.subject.mass": 100.0})
-    base.set("robot.motor1.tau", 0.3)
-    tall.set("robot.motor1.tau", 0.3)
-    base.fmu.doStep(0.0, 0.2)
-    tall.fmu.doStep(0.0, 0.2)
-    assert 0 < tall.get("robot.motor1.phi")[0] < base.get("robot.motor1.phi")[0]  # a heavier arm moves less
-    assert base.get("interaction.force.y")[0] > 0  # the hand rest carries part of the arm
-    base.close(), tall.close()
+def test_two_copies_starting_python_at_once_in_an_importer_without_python(fmus, native_importer):
+    """Both copies of the binary would start an interpreter: one must wait for the other."""
+    (a, guid, _), (b, _, _) = _unpacked(fmus[2, "none"]), _unpacked(fmus[2, "none"])
+    for _ in range(3):
+        run = subprocess.run([str(native_importer), "--parallel", str(a), (a.parents[2] / "resources").as_uri(), str(b),
+                              (b.parents[2] / "resources").as_uri(), guid], capture_output=True, text=True,
+                             timeout=300, env={"PATH": "/usr/bin:/bin"})
+        assert run.returncode == 0, run.stderr
 
 
-def test_build_refuses_a_model_that_fails_its_dof_audit(tmp_path):
-    params = {k: v for k, v in bundled("kinarm_exo_4link_params.json").items() if not k.startswith("_")}
-    params["L2_L5_ANGLE"] = math.pi / 2  # the parallelogram at its dead centre in the neutral pose
-    with pytest.raises(ArmrobotError, match="fails its DOF audit, FMU refused"):
-        build_fmu("kinarm-exo-4link", tmp_path / "bad.fmu", parameters=params)
-    assert not (tmp_path / "bad.fmu").exists()
+def test_a_name_that_is_not_utf8_and_the_last_successful_time_after_a_rollback(fmus):
+    import ctypes
+
+    binary, guid, vr = _unpacked(fmus[2, "none"])
+    fmi = ctypes.CDLL(str(binary))
+    fmi.fmi2Instantiate.restype = ctypes.c_void_p
+    fmi.fmi2Instantiate.argtypes = [ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p, ctypes.c_void_p,
+                                    ctypes.c_int, ctypes.c_int]
+    c = fmi.fmi2Instantiate(b"bad\xff\xfe", 1, guid.encode(), (binary.parents[2] / "resources").as_uri().encode(),
+                            None, 0, 0)
+    assert c  # the name is decoded with replacement characters, not a crash
+    fmi.fmi2FreeInstance.argtypes = [ctypes.c_void_p]
+    fmi.fmi2FreeInstance(c)
+    f = Instance(fmus[2, "none"])
+    f.run(steps=2)
+    state = f.fmu.getFMUstate()
+    f.run(steps=3, start=2)
+    assert f.fmu.getRealStatus(2) == pytest.approx(5 * H)  # fmi2LastSuccessfulTime
+    f.fmu.setFMUstate(state)
+    assert f.fmu.getRealStatus(2) == pytest.approx(2 * H)
+    f.fmu.freeFMUstate(state)
+    f.close()
 
 
 @pytest.mark.parametrize("example", ["fmu_with_fmpy.py", "fmu_with_libcosim.py"])

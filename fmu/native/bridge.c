@@ -32,7 +32,12 @@ typedef struct {
 void bridge_log(Bridge *bridge, int status, const char *message)
 {
     if (bridge->log)
-        bridge->log(bridge->environment, status, status >= STATUS_ERROR ? "logStatusError" : "logInfo", message);
+        bridge->log(bridge->environment, status,
+                    status == STATUS_FATAL   ? "logStatusFatal"
+                    : status == STATUS_ERROR ? "logStatusError"
+                    : status != STATUS_OK    ? "logStatusWarning"
+                                             : "logInfo",
+                    message);
 }
 
 /* key=value from the FMU's config file, malloc'ed; NULL if absent */
@@ -70,30 +75,55 @@ static void exception_text(const PythonApi *py, char *text, size_t size)
     if (trace) py->Py_DecRef(trace);
 }
 
-static void drain_log(Bridge *b)
+static int valid_status(long status) { return status >= STATUS_OK && status <= STATUS_FATAL ? (int)status : STATUS_ERROR; }
+
+/* The slave's queued messages are collected under the GIL and passed to the importer's
+ * logger after it is released: a logger that waits for another thread cannot deadlock. */
+#define MAX_MESSAGES 256
+typedef struct {
+    size_t n;
+    struct { int status; char *category, *message; } items[MAX_MESSAGES];
+} Messages;
+
+static void collect_log(Bridge *b, Messages *m)
 {
     const PythonApi *py = b->py;
-    for (;;) {
-        PyObject *r = NULL, *next = py->PyObject_GetAttrString(b->slave, "next_log");
-        if (next) {
-            r = py->PyObject_CallObject(next, NULL);
-            py->Py_DecRef(next);
-        }
+    PyObject *next = py->PyObject_GetAttrString(b->slave, "next_log");
+    while (next && m->n < MAX_MESSAGES) {
+        PyObject *r = py->PyObject_CallObject(next, NULL);
         if (!r || py->PyTuple_Size(r) != 3) {
             if (r) py->Py_DecRef(r);
-            if (py->PyErr_Occurred()) py->PyErr_Clear();
-            return;
+            break;
         }
+        long status = py->PyLong_AsLong(py->PyTuple_GetItem(r, 0));
         const char *category = py->PyUnicode_AsUTF8(py->PyTuple_GetItem(r, 1));
         const char *message = py->PyUnicode_AsUTF8(py->PyTuple_GetItem(r, 2));
-        if (b->log && category && message)
-            b->log(b->environment, (int)py->PyLong_AsLong(py->PyTuple_GetItem(r, 0)), category, message);
-        if (py->PyErr_Occurred()) py->PyErr_Clear();
+        if (category && message) {
+            m->items[m->n].status = valid_status(status);
+            m->items[m->n].category = strdup(category);
+            m->items[m->n].message = strdup(message);
+            m->n++;
+        }
         py->Py_DecRef(r);
+        if (py->PyErr_Occurred()) py->PyErr_Clear();
     }
+    if (next) py->Py_DecRef(next);
+    if (py->PyErr_Occurred()) py->PyErr_Clear();
 }
 
-/* A tuple of the arguments described by `format` (see bridge_call); NULL on failure. */
+static void emit_log(Bridge *b, Messages *m)
+{
+    for (size_t i = 0; i < m->n; ++i) {
+        if (b->log && m->items[i].category && m->items[i].message)
+            b->log(b->environment, m->items[i].status, m->items[i].category, m->items[i].message);
+        free(m->items[i].category);
+        free(m->items[i].message);
+    }
+    m->n = 0;
+}
+
+/* A tuple of the arguments described by `format` (see bridge_call; 'p' is a file-system
+ * path); NULL, with the Python error set, on failure. */
 static PyObject *arguments(const PythonApi *py, const char *format, va_list ap)
 {
     size_t n = strlen(format);
@@ -101,7 +131,17 @@ static PyObject *arguments(const PythonApi *py, const char *format, va_list ap)
     for (size_t i = 0; t && i < n; ++i) {
         PyObject *item = NULL;
         switch (format[i]) {
-        case 's': item = py->PyUnicode_FromString(va_arg(ap, const char *)); break;
+        case 's': {
+            const char *text = va_arg(ap, const char *);
+            text = text ? text : "";
+            item = py->PyUnicode_DecodeUTF8(text, (Py_ssize_t)strlen(text), "replace");
+            break;
+        }
+        case 'p': {
+            const char *path = va_arg(ap, const char *);
+            item = py->PyUnicode_DecodeFSDefault(path ? path : "");
+            break;
+        }
         case 'i': item = py->PyLong_FromLong(va_arg(ap, int)); break;
         case 'd': item = py->PyFloat_FromDouble(va_arg(ap, double)); break;
         case 'b': {
@@ -119,11 +159,22 @@ static PyObject *arguments(const PythonApi *py, const char *format, va_list ap)
     return t;
 }
 
+static PyObject *build_arguments(const PythonApi *py, const char *format, ...)
+{
+    va_list ap;
+    va_start(ap, format);
+    PyObject *t = arguments(py, format, ap);
+    va_end(ap);
+    return t;
+}
+
 int bridge_call(Bridge *b, const char *method, void **out, size_t *out_size, const char *format, ...)
 {
     const PythonApi *py = b->py;
     char text[2048];
     int status = STATUS_ERROR;
+    Messages messages;
+    messages.n = 0;
     if (out) { *out = NULL; *out_size = 0; }
     PyGILState_STATE gil = py->PyGILState_Ensure();
     va_list ap;
@@ -135,7 +186,7 @@ int bridge_call(Bridge *b, const char *method, void **out, size_t *out_size, con
     char *data = NULL;
     Py_ssize_t size = 0;
     if (r && py->PyTuple_Size(r) == 2 && py->PyBytes_AsStringAndSize(py->PyTuple_GetItem(r, 1), &data, &size) == 0) {
-        status = (int)py->PyLong_AsLong(py->PyTuple_GetItem(r, 0));
+        status = valid_status(py->PyLong_AsLong(py->PyTuple_GetItem(r, 0)));
         if (out && size > 0 && (*out = malloc((size_t)size))) {
             memcpy(*out, data, (size_t)size);
             *out_size = (size_t)size;
@@ -143,23 +194,41 @@ int bridge_call(Bridge *b, const char *method, void **out, size_t *out_size, con
             status = STATUS_ERROR;
         }
     }
+    text[0] = 0;
     if (py->PyErr_Occurred()) {
         exception_text(py, text, sizeof text);
         status = STATUS_ERROR;
-    } else {
-        text[0] = 0;
     }
     if (r) py->Py_DecRef(r);
     if (f) py->Py_DecRef(f);
     if (args) py->Py_DecRef(args);
-    drain_log(b);
+    collect_log(b, &messages);
     py->PyGILState_Release(gil);
+    emit_log(b, &messages);
     if (text[0]) {
         char message[2200];
         snprintf(message, sizeof message, "armrobot FMU: %s failed: %s", method, text);
         bridge_log(b, STATUS_ERROR, message);
     }
+    if (status > STATUS_WARNING && out) {
+        free(*out);
+        *out = NULL;
+        *out_size = 0;
+    }
     return status;
+}
+
+int bridge_time(Bridge *b, double *time)
+{
+    void *out;
+    size_t size;
+    int s = bridge_call(b, "current_time", &out, &size, "");
+    if (s <= STATUS_WARNING && size == sizeof *time)
+        memcpy(time, out, sizeof *time);
+    else if (s <= STATUS_WARNING)
+        s = STATUS_ERROR;
+    free(out);
+    return s;
 }
 
 Bridge *bridge_new(const char *resources, const char *instance_name, const char *token, int fmi_version,
@@ -188,33 +257,31 @@ Bridge *bridge_new(const char *resources, const char *instance_name, const char 
         return NULL;
     }
     const PythonApi *py = b->py;
+    Messages messages;
+    messages.n = 0;
     PyGILState_STATE gil = py->PyGILState_Ensure();
     /* the FMU's resources hold its own copy of armrobot, under a package name of its build */
     PyObject *path = py->PySys_GetObject("path"); /* borrowed */
-    PyObject *folder = py->PyUnicode_FromString(resources);
+    PyObject *folder = py->PyUnicode_DecodeFSDefault(resources);
     if (path && folder && py->PySequence_Contains(path, folder) == 0)
         py->PyList_Insert(path, 0, folder);
-    if (folder) py->Py_DecRef(folder);
-    PyObject *module = py->PyImport_ImportModule(module_name);
+    PyObject *module = folder && !py->PyErr_Occurred() ? py->PyImport_ImportModule(module_name) : NULL;
     PyObject *make = module ? py->PyObject_GetAttrString(module, "instantiate") : NULL;
-    PyObject *args = make ? py->PyTuple_New(5) : NULL;
-    if (args) {
-        py->PyTuple_SetItem(args, 0, py->PyUnicode_FromString(resources));
-        py->PyTuple_SetItem(args, 1, py->PyUnicode_FromString(instance_name ? instance_name : ""));
-        py->PyTuple_SetItem(args, 2, py->PyUnicode_FromString(token ? token : ""));
-        py->PyTuple_SetItem(args, 3, py->PyLong_FromLong(fmi_version));
-        py->PyTuple_SetItem(args, 4, py->PyLong_FromLong(logging_on));
+    PyObject *args = make ? build_arguments(py, "pssii", resources, instance_name, token, fmi_version, logging_on)
+                          : NULL;
+    if (args)
         b->slave = py->PyObject_CallObject(make, args);
-    }
     why[0] = 0;
     if (py->PyErr_Occurred())
         exception_text(py, why, sizeof why);
     if (args) py->Py_DecRef(args);
     if (make) py->Py_DecRef(make);
     if (module) py->Py_DecRef(module);
+    if (folder) py->Py_DecRef(folder);
     if (b->slave)
-        drain_log(b);
+        collect_log(b, &messages);
     py->PyGILState_Release(gil);
+    emit_log(b, &messages);
     if (!b->slave) {
         char message[2400];
         snprintf(message, sizeof message, "armrobot FMU: cannot instantiate (module %s, Python resources %s): %s",
@@ -262,13 +329,17 @@ int bridge_get_strings(Bridge *b, const unsigned *vr, size_t n, const char **val
         free(out);
         return s;
     }
-    const char **pointers = calloc(n, sizeof *pointers); /* each string ends with a NUL */
+    if (size == 0 || ((char *)out)[size - 1] != 0) { /* each string ends with a NUL */
+        free(out);
+        return STATUS_ERROR;
+    }
+    const char **pointers = calloc(n, sizeof *pointers);
     size_t found = 0;
     for (size_t k = 0; pointers && k < size && found < n; ++found) {
         pointers[found] = (const char *)out + k;
         k += strlen(pointers[found]) + 1;
     }
-    if (!pointers || found != n || size == 0 || ((char *)out)[size - 1] != 0) {
+    if (!pointers || found != n) {
         free(pointers);
         free(out);
         return STATUS_ERROR;
@@ -414,7 +485,7 @@ char *bridge_path_beside_binary(const char *relative)
     Dl_info info;
     if (!dladdr((void *)bridge_path_beside_binary, &info) || !info.dli_fname)
         return NULL;
-    char *copy = strdup(info.dli_fname);
+    char *copy = realpath(info.dli_fname, NULL); /* dli_fname may be relative to the working folder */
     char *path = copy ? malloc(strlen(copy) + strlen(relative) + 2) : NULL;
     if (path)
         sprintf(path, "%s/%s", dirname(copy), relative);

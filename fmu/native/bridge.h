@@ -26,6 +26,9 @@ Bridge *bridge_new(const char *resources, const char *instance_name, const char 
  * malloc'ed copy of the returned bytes (free it) and *out_size its length. */
 int bridge_call(Bridge *bridge, const char *method, void **out, size_t *out_size, const char *format, ...);
 
+/* The slave's time (s): where the last successful step ended. */
+int bridge_time(Bridge *bridge, double *time);
+
 /* Values of `kind` (see armrobot.fmu.slave.FORMATS) for n value references (4-byte
  * unsigned), packed as a C array of `size` bytes. */
 int bridge_get_values(Bridge *bridge, const char *kind, const unsigned *vr, size_t n, void *values, size_t size);

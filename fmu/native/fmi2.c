@@ -36,8 +36,7 @@ typedef struct {
     char *name;
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment environment;
-    double time;              /* end of the last successful step */
-    int terminated;
+    double start_time;        /* from fmi2SetupExperiment */
 } Instance;
 
 static void log_to_importer(void *environment, int status, const char *category, const char *message)
@@ -128,14 +127,15 @@ FMI2_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranc
 {
     (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
     CHECK(c);
-    ((Instance *)c)->time = startTime;
+    ((Instance *)c)->start_time = startTime;
     return (fmi2Status)bridge_call(BRIDGE(c), "setup_experiment", NULL, NULL, "d", startTime);
 }
 
 FMI2_EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
     CHECK(c);
-    return (fmi2Status)bridge_call(BRIDGE(c), "enter_initialization_mode", NULL, NULL, "d", ((Instance *)c)->time);
+    return (fmi2Status)bridge_call(BRIDGE(c), "enter_initialization_mode", NULL, NULL, "d",
+                                   ((Instance *)c)->start_time);
 }
 
 FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
@@ -147,14 +147,12 @@ FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 FMI2_EXPORT fmi2Status fmi2Terminate(fmi2Component c)
 {
     CHECK(c);
-    ((Instance *)c)->terminated = 1;
     return (fmi2Status)bridge_call(BRIDGE(c), "terminate", NULL, NULL, "");
 }
 
 FMI2_EXPORT fmi2Status fmi2Reset(fmi2Component c)
 {
     CHECK(c);
-    ((Instance *)c)->terminated = 0;
     return (fmi2Status)bridge_call(BRIDGE(c), "reset", NULL, NULL, "");
 }
 
@@ -280,11 +278,8 @@ FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
 {
     (void)noSetFMUStatePriorToCurrentPoint;
     CHECK(c);
-    fmi2Status s = (fmi2Status)bridge_call(BRIDGE(c), "do_step", NULL, NULL, "dd", currentCommunicationPoint,
-                                           communicationStepSize);
-    if (s <= fmi2Warning)
-        ((Instance *)c)->time = currentCommunicationPoint + communicationStepSize;
-    return s;
+    return (fmi2Status)bridge_call(BRIDGE(c), "do_step", NULL, NULL, "dd", currentCommunicationPoint,
+                                   communicationStepSize);
 }
 
 FMI2_EXPORT fmi2Status fmi2CancelStep(fmi2Component c)
@@ -303,8 +298,7 @@ FMI2_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s
     CHECK(c);
     if (s != fmi2LastSuccessfulTime)
         return refuse(c, "fmi2GetRealStatus other than fmi2LastSuccessfulTime");
-    *value = ((Instance *)c)->time;
-    return fmi2OK;
+    return (fmi2Status)bridge_time(BRIDGE(c), value);
 }
 
 FMI2_EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
@@ -318,7 +312,7 @@ FMI2_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKin
     CHECK(c);
     if (s != fmi2Terminated)
         return refuse(c, "fmi2GetBooleanStatus other than fmi2Terminated");
-    *value = ((Instance *)c)->terminated;
+    *value = 0; /* the slave never asks to end the simulation */
     return fmi2OK;
 }
 

@@ -446,9 +446,8 @@ FMI3_EXPORT fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 currentCommunicati
     if (eventHandlingNeeded) *eventHandlingNeeded = false;
     if (terminateSimulation) *terminateSimulation = false;
     if (earlyReturn) *earlyReturn = false;
-    if (lastSuccessfulTime)
-        *lastSuccessfulTime = s <= fmi3Warning ? currentCommunicationPoint + communicationStepSize
-                                               : currentCommunicationPoint;
+    if (lastSuccessfulTime && bridge_time(BRIDGE(c), lastSuccessfulTime) > fmi3Warning)
+        *lastSuccessfulTime = currentCommunicationPoint;
     return s;
 }
 

@@ -3,10 +3,13 @@
 #include "python_api.h"
 
 #include <dlfcn.h>
+#include <fcntl.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 static PythonApi api;
 static int loaded = 0;
@@ -39,7 +42,8 @@ static int find_all(void *library, char *why, size_t why_size)
     FIND(PyTuple_Size);
     FIND(PyBytes_FromStringAndSize);
     FIND(PyBytes_AsStringAndSize);
-    FIND(PyUnicode_FromString);
+    FIND(PyUnicode_DecodeUTF8);
+    FIND(PyUnicode_DecodeFSDefault);
     FIND(PyUnicode_AsUTF8);
     FIND(PyLong_FromLong);
     FIND(PyLong_AsLong);
@@ -64,30 +68,52 @@ static void set_home(void *library, const char *home)
         set(wide); /* kept for the process's lifetime, as Python requires */
 }
 
+/* Copies of this binary loaded side by side (two armrobot FMUs, or one FMU unpacked twice)
+ * each have their own statics: starting the interpreter is serialised across them by a
+ * lock on the libpython file they share (flock locks conflict between opens). */
+static int lock_file(const char *path)
+{
+    int fd = path && *path ? open(path, O_RDONLY | O_CLOEXEC) : -1;
+    if (fd >= 0)
+        flock(fd, LOCK_EX);
+    return fd;
+}
+
+static void unlock_file(int fd)
+{
+    if (fd >= 0) {
+        flock(fd, LOCK_UN);
+        close(fd);
+    }
+}
+
 const PythonApi *python_api(const char *libpython, const char *home, char *why, size_t why_size)
 {
     pthread_mutex_lock(&lock);
     if (!loaded) {
+        int fd = lock_file(libpython);
+        void *library = RTLD_DEFAULT;
         /* the importer's own interpreter first: a second one in the process would be fatal */
         if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") && find_all(RTLD_DEFAULT, why, why_size)) {
             loaded = 1;
         } else if (libpython && *libpython) {
-            void *library = dlopen(libpython, RTLD_NOW | RTLD_GLOBAL);
+            library = dlopen(libpython, RTLD_NOW | RTLD_GLOBAL);
             if (!library)
                 snprintf(why, why_size, "no Python in this process and %s cannot be loaded: %s", libpython,
                          dlerror());
-            else if (find_all(library, why, why_size)) {
+            else if (find_all(library, why, why_size))
                 loaded = 1;
-                if (!api.Py_IsInitialized())
-                    set_home(library, home);
-            }
+            else
+                dlclose(library);
         } else {
             snprintf(why, why_size, "no Python in this process and no libpython recorded in the FMU");
         }
         if (loaded && !api.Py_IsInitialized()) {
+            set_home(library, home);
             api.Py_InitializeEx(0);   /* no signal handlers: they belong to the importer */
             api.PyEval_SaveThread();  /* every call takes the GIL with PyGILState_Ensure */
         }
+        unlock_file(fd);
     }
     pthread_mutex_unlock(&lock);
     return loaded ? &api : NULL;

@@ -33,7 +33,8 @@ typedef struct {
     Py_ssize_t (*PyTuple_Size)(PyObject *);
     PyObject *(*PyBytes_FromStringAndSize)(const char *, Py_ssize_t);
     int (*PyBytes_AsStringAndSize)(PyObject *, char **, Py_ssize_t *);
-    PyObject *(*PyUnicode_FromString)(const char *);
+    PyObject *(*PyUnicode_DecodeUTF8)(const char *, Py_ssize_t, const char *);
+    PyObject *(*PyUnicode_DecodeFSDefault)(const char *);
     const char *(*PyUnicode_AsUTF8)(PyObject *);
     PyObject *(*PyLong_FromLong)(long);
     long (*PyLong_AsLong)(PyObject *);

@@ -4,12 +4,19 @@
  *   fmi2_importer BINARY RESOURCE_URI GUID STEPS STEP_SIZE VR_TAU1 VR_TAU2 VR_PHI1 VR_PHI2
  *
  * Applies tau1 = 0.3 sin(2 pi t), tau2 = 0.1 cos(2 pi t) held over each step and prints
- * "phi1 phi2" after every step; exit status 1 on any non-OK FMI status. */
+ * "phi1 phi2" after every step; exit status 1 on any non-OK FMI status.
+ *
+ *   fmi2_importer --parallel BINARY1 RESOURCE_URI1 BINARY2 RESOURCE_URI2 GUID
+ *
+ * instantiates two copies of an FMU (unpacked twice) at the same moment in two threads,
+ * the race in which both copies would start an interpreter; exit status 1 if either fails. */
 #include <dlfcn.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 typedef void *Component;
 typedef int Status; /* fmi2Status: 0 OK */
@@ -43,8 +50,42 @@ static void logger(void *env, const char *name, Status status, const char *categ
 #define LOAD(type, name) type name = (type)dlsym(lib, #name); if (!name) { fprintf(stderr, "no %s\n", #name); return 1; }
 #define OK(call) do { Status s_ = (call); if (s_ != 0) { fprintf(stderr, "%s -> %d\n", #call, s_); return 1; } } while (0)
 
+static const char *copies[2][2], *parallel_guid;
+static pthread_barrier_t together;
+
+static void *instantiate_copy(void *which)
+{
+    const char **copy = copies[(long)which];
+    void *lib = dlopen(copy[0], RTLD_NOW | RTLD_LOCAL);
+    Instantiate instantiate = lib ? (Instantiate)dlsym(lib, "fmi2Instantiate") : NULL;
+    Free release = lib ? (Free)dlsym(lib, "fmi2FreeInstance") : NULL;
+    static Callbacks callbacks = {logger, calloc, free, NULL, NULL};
+    pthread_barrier_wait(&together);
+    Component c = instantiate && release ? instantiate(which ? "b" : "a", 1, parallel_guid, copy[1], &callbacks, 0, 0)
+                                         : NULL;
+    if (c)
+        release(c);
+    return c ? which : (void *)-1;
+}
+
+static int parallel(char **argv)
+{
+    copies[0][0] = argv[2], copies[0][1] = argv[3], copies[1][0] = argv[4], copies[1][1] = argv[5];
+    parallel_guid = argv[6];
+    pthread_barrier_init(&together, NULL, 2);
+    pthread_t threads[2];
+    void *result[2];
+    for (long i = 0; i < 2; ++i)
+        pthread_create(&threads[i], NULL, instantiate_copy, (void *)i);
+    for (int i = 0; i < 2; ++i)
+        pthread_join(threads[i], &result[i]);
+    return result[0] == (void *)-1 || result[1] == (void *)-1;
+}
+
 int main(int argc, char **argv)
 {
+    if (argc == 7 && strcmp(argv[1], "--parallel") == 0)
+        return parallel(argv);
     if (argc != 10) {
         fprintf(stderr, "usage: %s BINARY URI GUID STEPS H VR_TAU1 VR_TAU2 VR_PHI1 VR_PHI2\n", argv[0]);
         return 2;
