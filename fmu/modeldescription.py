@@ -1,7 +1,7 @@
 """modelDescription.xml of a plant FMU, FMI 2.0 or 3.0, from the unit's interface.
 
-Inputs are continuous, outputs continuous and calculated, parameters fixed and exact
-(with their ranges). Outputs have no direct feedthrough (their dependencies are empty:
+Inputs are continuous, outputs continuous and calculated, parameters exact (with their
+ranges) and fixed, except the friction coefficients, which are tunable between steps. Outputs have no direct feedthrough (their dependencies are empty:
 they are the plant's state, which a held input changes only over a step); their initial
 values depend on every parameter.
 """
@@ -54,7 +54,7 @@ def _attributes(v: Variable) -> dict:
         return {"causality": "output", "variability": "continuous", "initial": "calculated"}
     if v.causality == "input":
         return {"causality": "input", "variability": "continuous"}
-    return {"causality": "parameter", "variability": "fixed", "initial": "exact"}
+    return {"causality": "parameter", "variability": "tunable" if v.tunable else "fixed", "initial": "exact"}
 
 
 def _type_attributes(v: Variable) -> dict:

@@ -49,6 +49,7 @@ class Variable:
     description: str = ""
     low: float | None = None
     high: float | None = None
+    tunable: bool = False  # a parameter that may change between steps
 
 
 def interface(build: dict) -> list[Variable]:
@@ -80,10 +81,14 @@ def interface(build: dict) -> list[Variable]:
         Variable("robot.elbow.phi_start", "parameter", "rad", math.pi / 2, description="initial elbow angle",
                  low=0.0, high=2.7),
         Variable("robot.friction.enabled", "parameter", start=False, kind="boolean", description="joint friction on"),
-        Variable("robot.motor1.friction.viscous", "parameter", "N.m.s/rad", 0.03, low=0.0, high=10.0),
-        Variable("robot.motor1.friction.coulomb", "parameter", "N.m", 0.06, low=0.0, high=10.0),
-        Variable("robot.motor2.friction.viscous", "parameter", "N.m.s/rad", 0.02, low=0.0, high=10.0),
-        Variable("robot.motor2.friction.coulomb", "parameter", "N.m", 0.045, low=0.0, high=10.0),
+        Variable("robot.motor1.friction.viscous", "parameter", "N.m.s/rad", 0.03, low=0.0, high=10.0, tunable=True,
+                 description="motor1 viscous friction (with robot.friction.enabled)"),
+        Variable("robot.motor1.friction.coulomb", "parameter", "N.m", 0.06, low=0.0, high=10.0, tunable=True,
+                 description="motor1 Coulomb friction (with robot.friction.enabled)"),
+        Variable("robot.motor2.friction.viscous", "parameter", "N.m.s/rad", 0.02, low=0.0, high=10.0, tunable=True,
+                 description="motor2 viscous friction (with robot.friction.enabled)"),
+        Variable("robot.motor2.friction.coulomb", "parameter", "N.m", 0.045, low=0.0, high=10.0, tunable=True,
+                 description="motor2 Coulomb friction (with robot.friction.enabled)"),
         Variable("solver.step_size", "parameter", "s", 1e-3, description="largest internal step", low=1e-6, high=0.1),
         Variable("solver.assembly_tolerance", "parameter", "m", 1e-10, low=1e-14, high=1e-3),
     ]
@@ -127,7 +132,7 @@ class PlantUnit:
         var = self.variables.get(name)
         if var is None or var.causality == "output":
             raise UnitError(f"{name!r} is not an input or parameter of this FMU")
-        if var.causality == "parameter" and self.started:
+        if var.causality == "parameter" and self.started and not var.tunable:
             raise UnitError(f"parameter {name!r} is fixed after initialisation")
         if var.kind == "real":
             value = float(value)
@@ -176,10 +181,15 @@ class PlantUnit:
         """Free the Exudyn system (terminate); the last values stay readable."""
         self.plant, self.started = None, False
 
+    def _tunable_values(self) -> tuple:
+        return tuple(self.values[n] for n, v in self.variables.items() if v.tunable)
+
+    def _build_plant(self) -> None:
+        self.plant, self.dirty, self._built_with = Plant(self.description()), False, self._tunable_values()
+
     def initialize(self) -> None:
         """Build the plant and assemble it at the initial angles, at rest (outputs then valid)."""
-        desc = self.description()
-        self.plant, self.dirty = Plant(desc), False
+        self._build_plant()
         s, e = float(self.values["robot.shoulder.phi_start"]), float(self.values["robot.elbow.phi_start"])
         sign, offset = (1.0, 0.0) if self.values["side"] == "right" else (-1.0, math.pi)
         try:
@@ -194,6 +204,8 @@ class PlantUnit:
         """Integrate over [current_time, current_time + step_size] with the inputs held."""
         if not self.started or self.plant is None:
             raise UnitError("doStep refused: the unit is not initialised (see the errors logged at initialisation)")
+        if self.dirty:  # a tunable parameter changed: the same motion state, a plant with the new values
+            self._build_plant()
         if not (math.isfinite(step_size) and step_size > 0):
             raise UnitError(f"communication step size {step_size!r} must be positive")
         inputs = {n: self.values[n] for n, v in self.variables.items() if v.causality == "input"}
@@ -247,9 +259,10 @@ class PlantUnit:
         self.values = dict(state["values"])
         self.time = float(state["time"])
         self._loads = dict(state.get("loads", {}))
-        if state["initialized"]:
-            if self.plant is None:
-                self.plant = Plant(self.description())
+        self.started = bool(state["initialized"])
+        if self.started:
+            if self.plant is None or self._built_with != self._tunable_values():
+                self._build_plant()
             self.q, self.v = np.array(state["q"]), np.array(state["v"])
         else:
             self.plant, self.q, self.v = None, None, None

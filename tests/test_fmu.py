@@ -69,6 +69,8 @@ class Instance:
     def set(self, name, value):
         if isinstance(value, str):
             self.fmu.setString([self.vr[name]], [value])
+        elif isinstance(value, bool):
+            self.fmu.setBoolean([self.vr[name]], [value])
         else:
             (self.fmu.setFloat64 if self.fmi3 else self.fmu.setReal)([self.vr[name]], [value])
 
@@ -391,3 +393,21 @@ def test_the_readme_examples_run(fmus, example):
                          timeout=600)
     assert run.returncode == 0, run.stdout + run.stderr
     assert "t = 1.00" in run.stdout or "t = 1.000" in run.stdout, run.stdout
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_friction_coefficients_are_tunable_between_steps(fmus, fmi):
+    friction = {"robot.friction.enabled": True}
+    same, tuned = (Instance(fmus[fmi, "none"], parameters=friction) for _ in range(2))
+    before = same.run(steps=50), tuned.run(steps=50)
+    np.testing.assert_array_equal(*before)
+    state = tuned.fmu.getFMUState() if fmi == 3 else tuned.fmu.getFMUstate()
+    tuned.set("robot.motor1.friction.viscous", 2.0)  # 70 times the default: motor 1 slows
+    slowed, plain = tuned.run(steps=50, start=50), same.run(steps=50, start=50)
+    assert np.abs(slowed[-1, 0] - slowed[0, 0]) < 0.5 * np.abs(plain[-1, 0] - plain[0, 0])
+    (tuned.fmu.setFMUState if fmi == 3 else tuned.fmu.setFMUstate)(state)  # back to the old coefficient
+    np.testing.assert_array_equal(tuned.run(steps=50, start=50), plain)
+    (tuned.fmu.freeFMUState if fmi == 3 else tuned.fmu.freeFMUstate)(state)
+    assert read_model_description(fmus[fmi, "none"]).modelVariables[
+        tuned.vr["robot.motor1.friction.viscous"] - (0 if fmi == 3 else 1)].variability == "tunable"
+    same.close(), tuned.close()
