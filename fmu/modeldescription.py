@@ -31,7 +31,7 @@ def _text(value) -> str:
                                                                           else str(value))
 
 
-def _header(root: Element, build: dict, model_identifier: str, fmi: int) -> None:
+def _header(root: Element, refs: dict[int, Variable], model_identifier: str, fmi: int) -> None:
     cosim = SubElement(root, "CoSimulation", {
         "modelIdentifier": model_identifier, "canHandleVariableCommunicationStepSize": "true",
         "canGetAndSetFMUstate" if fmi == 2 else "canGetAndSetFMUState": "true",
@@ -39,7 +39,7 @@ def _header(root: Element, build: dict, model_identifier: str, fmi: int) -> None
     if fmi == 2:
         cosim.set("canNotUseMemoryManagementFunctions", "true")
         cosim.set("canInterpolateInputs", "false")
-    used = {v.unit for v in value_references(build).values() if v.unit} | ({"s"} if fmi == 3 else set())  # s: time
+    used = {v.unit for v in refs.values() if v.unit} | ({"s"} if fmi == 3 else set())  # s: time
     units = SubElement(root, "UnitDefinitions")
     for u in sorted(used):
         SubElement(SubElement(units, "Unit", {"name": u}), "BaseUnit", UNITS[u])
@@ -66,12 +66,12 @@ def _type_attributes(v: Variable) -> dict:
     return out
 
 
-def _fmi2(build: dict, model_identifier: str) -> Element:
+def _fmi2(build: dict, refs: dict[int, Variable], model_identifier: str) -> Element:
     root = Element("fmiModelDescription", _root_attributes(build, 2))
-    _header(root, build, model_identifier, 2)
+    _header(root, refs, model_identifier, 2)
     variables = SubElement(root, "ModelVariables")
     index = {}
-    for k, (vr, v) in enumerate(value_references(build).items()):
+    for k, (vr, v) in enumerate(refs.items()):
         index[v.name] = k + 1  # FMI 2.0 ModelStructure counts ScalarVariables from 1
         sv = SubElement(variables, "ScalarVariable", {"name": v.name, "valueReference": str(vr),
                                                       **({"description": v.description} if v.description else {}),
@@ -80,8 +80,8 @@ def _fmi2(build: dict, model_identifier: str) -> Element:
         if v.causality != "output":
             typed.set("start", _text(v.start))
     structure = SubElement(root, "ModelStructure")
-    outputs = [v.name for v in value_references(build).values() if v.causality == "output"]
-    parameters = " ".join(str(index[v.name]) for v in value_references(build).values() if v.causality == "parameter")
+    outputs = [v.name for v in refs.values() if v.causality == "output"]
+    parameters = " ".join(str(index[v.name]) for v in refs.values() if v.causality == "parameter")
     node = SubElement(structure, "Outputs")
     for name in outputs:
         SubElement(node, "Unknown", {"index": str(index[name]), "dependencies": ""})
@@ -92,13 +92,13 @@ def _fmi2(build: dict, model_identifier: str) -> Element:
     return root
 
 
-def _fmi3(build: dict, model_identifier: str) -> Element:
+def _fmi3(build: dict, refs: dict[int, Variable], model_identifier: str) -> Element:
     root = Element("fmiModelDescription", _root_attributes(build, 3))
-    _header(root, build, model_identifier, 3)
+    _header(root, refs, model_identifier, 3)
     variables = SubElement(root, "ModelVariables")
     SubElement(variables, "Float64", {"name": "time", "valueReference": "0", "causality": "independent",
                                       "variability": "continuous", "description": "simulation time", "unit": "s"})
-    for vr, v in value_references(build).items():
+    for vr, v in refs.items():
         tag = {"real": "Float64", "boolean": "Boolean", "string": "String"}[v.kind]
         attributes = {"name": v.name, "valueReference": str(vr),
                       **({"description": v.description} if v.description else {}), **_attributes(v),
@@ -110,7 +110,6 @@ def _fmi3(build: dict, model_identifier: str) -> Element:
             else:
                 node.set("start", _text(v.start))
     structure = SubElement(root, "ModelStructure")
-    refs = value_references(build)
     parameters = " ".join(str(vr) for vr, v in refs.items() if v.causality == "parameter")
     kinds = " ".join(["dependent"] * len(parameters.split()))
     outputs = [vr for vr, v in refs.items() if v.causality == "output"]
@@ -135,6 +134,6 @@ def _root_attributes(build: dict, fmi: int) -> dict:
 
 def model_description(build: dict, model_identifier: str) -> bytes:
     """modelDescription.xml (UTF-8) of an FMU of `build` (FMI version `build["fmi"]`)."""
-    root = (_fmi2 if build["fmi"] == 2 else _fmi3)(build, model_identifier)
+    root = (_fmi2 if build["fmi"] == 2 else _fmi3)(build, value_references(build), model_identifier)
     indent(root)
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8") + b"\n"

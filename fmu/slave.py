@@ -133,8 +133,10 @@ class Slave:
                     self.refused.remove(name)
             except Exception as e:
                 status = self._error(str(e))[0]
-                if not self.unit.started and vr in self.variables and self.variables[vr].causality == "parameter":
-                    self.refused.append(self.variables[vr].name)
+                var = self.variables.get(vr)
+                if not self.unit.started and var is not None and var.causality == "parameter" \
+                        and var.name not in self.refused:
+                    self.refused.append(var.name)
         return status, EMPTY
 
     def get(self, kind: str, refs: bytes) -> tuple[int, bytes]:
