@@ -69,6 +69,7 @@ class Slave:
         self.log = deque()
         self.refused: list[str] = []  # parameters refused before initialisation
         self._resolved: dict[tuple[str, bytes], list[str]] = {}  # value references -> names, by request
+        self._kernel_cache: dict = {}  # the native kernel's static part (armrobot.fmu.kernel.pack)
         self._info(f"instance {instance_name!r} of {self.unit.build['robot']} (arm {self.unit.build['arm']}), "
                    f"Python {sys.version.split()[0]}")
 
@@ -197,6 +198,24 @@ class Slave:
         self.unit.reset()
         self.refused = []
         return OK, EMPTY
+
+    # -- the binary's native kernel (see armrobot.fmu.kernel) ------------------------------
+    def kernel(self) -> tuple[int, bytes]:
+        """The native kernel at the current state, or empty bytes: the binary then forwards
+        every call here. A failure only costs speed: it is logged and the kernel stays off."""
+        from .kernel import pack
+
+        try:
+            return OK, pack(self.unit, self._kernel_cache)
+        except Exception as e:
+            self.log.append((WARNING, "logStatusWarning", f"armrobot FMU: native kernel off: {e}"))
+            return OK, EMPTY
+
+    def kernel_sync(self, data: bytes) -> tuple[int, bytes]:
+        """Take over the state the native kernel reached (before any call it forwards)."""
+        from .kernel import apply_sync
+
+        return self._guarded(apply_sync, self.unit, data)
 
     # -- FMU state (held by the binary as these bytes) ----------------------------------
     def get_state(self) -> tuple[int, bytes]:

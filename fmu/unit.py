@@ -36,6 +36,8 @@ from armrobot.plant.system import Plant
 BUILD_FILE, DESCRIPTION_FILE = "armrobot_build.json", "armrobot_description.json"
 REDUCED_FILE = "armrobot_reduced.json"  # the reduced equations checked at build time (plant: reduced)
 SIDES = ("right", "left")
+HAND_OUTPUTS = {"robot.hand.x": "HandX", "robot.hand.y": "HandY"}  # FMU output -> description output (unprefixed)
+WRENCH_OUTPUTS = tuple(f"interaction.{kind}.{a}" for kind in ("force", "torque") for a in "xyz")
 
 
 class UnitError(ArmrobotError):
@@ -141,7 +143,8 @@ class PlantUnit:
         reduced = resources / REDUCED_FILE
         self._reduced_equations = json.loads(reduced.read_text()) if self.build.get("plant") == "reduced" else None
         self.variables = {v.name: v for v in interface(self.build)}
-        self._inputs = [n for n, v in self.variables.items() if v.causality == "input"]
+        self.value_reference = {v.name: vr for vr, v in value_references(self.build).items()}
+        self.inputs = [n for n, v in self.variables.items() if v.causality == "input"]
         self.reset()
 
     # -- values --------------------------------------------------------------
@@ -154,6 +157,7 @@ class PlantUnit:
         self.dirty = False    # a parameter changed since the plant was built
         self.time = 0.0
         self.q = self.v = None
+        self.applied_inputs: dict[str, float] = {}  # the inputs held over the last step (by name)
         self._hand_due = self._wrench_due = False  # outputs computed when read (get), see _update_outputs
 
     def set(self, name: str, value) -> None:
@@ -250,7 +254,7 @@ class PlantUnit:
             raise UnitError(f"initialisation: {err}; this FMU holds the reduced plant: build it with --plant full "
                             "for these parameters") from None
 
-    def _retune(self) -> None:
+    def retune(self) -> None:
         """Friction coefficients from the tunable parameters, in place (no rebuild)."""
         for m in ("motor1", "motor2") if self.values["robot.friction.enabled"] else ():
             name = next(f for f in self.fast.frictions if f.endswith(f"{m}_friction"))
@@ -276,7 +280,7 @@ class PlantUnit:
         except ArmrobotError as err:
             self.plant = None
             raise UnitError(f"initialisation: {err}") from None
-        self._loads = {}
+        self._loads, self.applied_inputs = {}, {}
         self._restart()
         self._update_outputs()
 
@@ -288,19 +292,19 @@ class PlantUnit:
         if not self.started or self.plant is None:
             raise UnitError("doStep refused: the unit is not initialised (see the errors logged at initialisation)")
         if self.dirty:  # a tunable parameter changed: retuned in place, the motion goes on
-            self._retune()
+            self.retune()
         if not (math.isfinite(step_size) and step_size > 0):
             raise UnitError(f"communication step size {step_size!r} must be positive")
-        inputs = {n: self.values[n] for n in self._inputs}
+        inputs = {n: self.values[n] for n in self.inputs}
         bad = [n for n, x in inputs.items() if not math.isfinite(x)]
         if bad:
             raise UnitError(f"input {bad[0]} = {inputs[bad[0]]!r} is not finite")
         loads = loads_from_outputs(self.plant, inputs)
-        before, self._loads = self._loads, loads
+        before, self._loads, self.applied_inputs = self._loads, loads, inputs
         self.fast.set_loads(loads)
         try:
             if loads != before:  # held inputs changed: the start accelerations jump with them
-                self.fast.restart(before) if isinstance(self.fast, SteppingPlant) else self.fast.restart()
+                self.fast.restart(before)
             self.fast.advance(step_size)
         except ArmrobotError as err:
             self._restart()  # the solver's state is undefined after a failed step: back to the last good one
@@ -318,7 +322,8 @@ class PlantUnit:
         """The hand position outputs, computed when first read after a step (on the full model)."""
         pre = channels.robot_prefix(self.plant.description)
         hand = self.fast.output_positions()
-        self.values["robot.hand.x"], self.values["robot.hand.y"] = hand[pre + "HandX"], hand[pre + "HandY"]
+        for name, output in HAND_OUTPUTS.items():
+            self.values[name] = hand[pre + output]
         self._hand_due = False
 
     def _complete_outputs(self) -> None:
@@ -347,19 +352,36 @@ class PlantUnit:
         a = None if self.q is None or self.plant is None else self.fast.state(accelerations=True)[2]
         as_list = lambda x: None if x is None else list(map(float, x))  # noqa: E731
         return {"time": self.time, "q": as_list(self.q), "v": as_list(self.v), "a": as_list(a),
-                "values": dict(self.values), "loads": dict(getattr(self, "_loads", {})), "initialized": self.started}
+                "values": dict(self.values), "loads": dict(getattr(self, "_loads", {})),
+                "applied_inputs": dict(self.applied_inputs), "initialized": self.started}
 
     def set_state(self, state: dict) -> None:
         """Resume from :meth:`get_state`'s result exactly (the plant is rebuilt if needed)."""
         self.values = dict(state["values"])
         self.time = float(state["time"])
         self._loads = dict(state.get("loads", {}))
+        self.applied_inputs = dict(state.get("applied_inputs", {}))
         self.started = bool(state["initialized"])
         if self.started:
             if self.plant is None:
                 self._build_plant()
-            self._retune()
+            self.retune()
             self.q, self.v = np.array(state["q"]), np.array(state["v"])
             self._restart(None if state.get("a") is None else np.array(state["a"]))
         else:
             self.plant, self.q, self.v = None, None, None
+
+    def resume(self, time: float, x: tuple[float, float, float, float], inputs: dict[str, float],
+               applied: dict[str, float]) -> None:
+        """Take over the state the FMU binary's native kernel reached (reduced plant only): time
+        (s), θ (rad) and θ' (rad/s), the inputs' current values and those held over the last step."""
+        if not isinstance(self.fast, ReducedStepper):
+            raise UnitError("kernel state given to a unit without the reduced plant")
+        self.values.update(inputs)
+        self.applied_inputs = dict(applied)
+        self._loads = loads_from_outputs(self.plant, applied) if applied else {}
+        self.fast.set_loads(self._loads)
+        self.q, self.v = self.fast.reduced.full_state(x)
+        self.time = float(time)
+        self.fast.set_state(self.q, self.v, self.time)
+        self._update_outputs()

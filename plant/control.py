@@ -29,6 +29,19 @@ def variables(plant: Plant, q: np.ndarray, v: np.ndarray) -> dict[str, float]:
     return _names(plant).variables(q, v)
 
 
+def affine_variables(plant: Plant) -> list[tuple[str, str, float, list[tuple[int, float]]]]:
+    """The variables of :func:`variables` as affine maps of the state: (name, 'phi' or 'w',
+    offset, [(coordinate index, weight)]); a 'phi' variable is offset + Σ weight·q_i (rad), a
+    'w' one Σ weight·q_i' (rad/s). What the FMU binary's native kernel evaluates."""
+    names = _names(plant)
+    out = []
+    for phi, w_name, offset, terms in names.angles:
+        out += [(phi, "phi", float(offset), list(terms)), (w_name, "w", 0.0, list(terms))]
+    for phi, w_name, i in names.coordinates:
+        out += [(phi, "phi", 0.0, [(i, 1.0)]), (w_name, "w", 0.0, [(i, 1.0)])]
+    return out
+
+
 def loads_from_outputs(plant: Plant, outputs: dict[str, float]) -> dict[str, float]:
     """Generalised actuator loads (by actuator name) from controller outputs by variable name."""
     return _names(plant).loads(outputs)

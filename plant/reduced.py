@@ -40,6 +40,7 @@ import numpy as np
 
 from armrobot.errors import ArmrobotError
 from armrobot.models.description import ModelDescription
+from armrobot.models.forces import JointFriction, PassiveMoment
 
 from .assembly import Assembler
 from .system import Plant
@@ -321,12 +322,18 @@ class ForceMap:
         self._compile()
 
     def _compile(self) -> None:
+        self._terms = [(m.moment, offset, s1, s2) for m, _, offset, s1, s2 in self.records()]
+
+    def records(self) -> list[tuple[PassiveMoment | JointFriction, int, float, float, float]]:
+        """Each element with its coordinate's index and the map q_j = offset + s1 θ1 + s2 θ2 it is
+        evaluated on, in evaluation order (what the FMU binary's native kernel evaluates too)."""
         eq, (t1, t2) = self._equations, self._equations.theta_ref
-        self._terms = []
+        out = []
         for m in self.elements.values():
             i = eq.names.index(m.coordinate)
             s1, s2 = eq.S[i]
-            self._terms.append((m.moment, eq.q_ref[i] - s1 * t1 - s2 * t2, s1, s2))
+            out.append((m, i, eq.q_ref[i] - s1 * t1 - s2 * t2, s1, s2))
+        return out
 
     def retune(self, name: str, **values: float) -> None:
         """Change parameters of element `name` (e.g. viscous=…, coulomb=… of a friction)."""

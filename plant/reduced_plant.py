@@ -218,10 +218,11 @@ class ReducedStepper:
         self._loads: dict[str, float] = {}
         self._u = (0.0, 0.0)
         self._stepping: SteppingPlant | None = None  # the full model's evaluator of the weld wrench
-        # the ranged coordinates that move, as q_i = c0 + s1 θ1 + s2 θ2 (plain floats: checked every step)
+        # the ranged coordinates that move, as q_i = c0 + s1 θ1 + s2 θ2 (plain floats: checked every step);
+        # public: the FMU binary's native kernel checks the same bounds
         eq = reduced.equations
         offset = np.asarray(eq.q_ref) - np.asarray(eq.S) @ np.asarray(eq.theta_ref)
-        self._ranges = [(i, c.range[0] - 1e-9, c.range[1] + 1e-9, float(offset[i]), *map(float, eq.S[i]))
+        self.range_checks: list[tuple[int, float, float, float, float, float]] = [(i, c.range[0] - 1e-9, c.range[1] + 1e-9, float(offset[i]), *map(float, eq.S[i]))
                         for i, c in enumerate(self.plant.coordinates)
                         if c.range is not None and not c.locked and any(eq.S[i])]
 
@@ -259,13 +260,13 @@ class ReducedStepper:
         step = duration / steps if steps else self.max_step
         self._commit(self.reduced.advance(self._require_state(), duration, self._u, step), duration)
 
-    def restart(self) -> None:
+    def restart(self, before: dict[str, float] | None = None) -> None:
         """Nothing to do: RK4 carries no accelerations from step to step (the stepping plant's
-        counterpart recomputes them after a jump of the held inputs)."""
+        counterpart, with the same signature, recomputes them after a jump of the held inputs)."""
 
     def _commit(self, x: State, duration: float) -> None:
         t1, t2 = x[0], x[1]
-        for i, low, high, c0, s1, s2 in self._ranges:
+        for i, low, high, c0, s1, s2 in self.range_checks:
             q = c0 + s1 * t1 + s2 * t2
             if not low <= q <= high:
                 c = self.plant.coordinates[i]
