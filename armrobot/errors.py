@@ -2,7 +2,17 @@
 
 Each error carries a one-line message that names the file, field, channel,
 sample or constraint at fault; the CLI prints it and exits with status 2.
+:func:`refuse_overwrite` and :func:`atomic_write` are the file rules of every writer: a
+user's file is replaced only with ``--force``, and only by a complete one.
 """
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
 
 
 class ArmrobotError(Exception):
@@ -31,3 +41,30 @@ def refuse_overwrite(path, force: bool) -> None:
         raise OutputExistsError(f"{path}: is a folder, not a file name")
     if path.exists() and not force:
         raise OutputExistsError(f"{path}: exists; use --force to overwrite")
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | Path) -> Iterator[Path]:
+    """A temporary file beside `path` (same folder, so the rename is atomic) for the block to
+    write; when the block ends without error it gets the user's umask permissions (a
+    temporary file is private) and replaces `path`, else it is removed and `path` is left as
+    it was. `path`'s folder is created if needed; refusing an existing `path` is the
+    caller's (:func:`refuse_overwrite`)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    os.close(handle)
+    temporary = Path(name)
+    try:
+        yield temporary
+        temporary.chmod(0o666 & ~_umask())
+        temporary.replace(path)  # the complete file or none: nothing half-written under the user's name
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+def _umask() -> int:
+    """The process's file-creation mask (read by setting it, then set back at once)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask

@@ -21,7 +21,7 @@ import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, fromstring, indent, register_namespace, tostring
 
-from armrobot.errors import refuse_overwrite
+from armrobot.errors import atomic_write, refuse_overwrite
 
 from .components import Component, load
 from .system import FMU, PYTHON, ComponentSpec, Connection, CosimError, System
@@ -153,16 +153,10 @@ def write_ssp(system: System, out: str | Path, force: bool = False, folder: Path
     finally:
         for c in components.values():
             c.close()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    partial = out.with_name(f".{out.name}.part")
-    try:
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr(zipfile.ZipInfo("SystemStructure.ssd", FIXED_DATE), text, zipfile.ZIP_DEFLATED)
-            for name, path in files.items():
-                z.writestr(zipfile.ZipInfo(name, FIXED_DATE), path.read_bytes(), zipfile.ZIP_DEFLATED)
-        partial.replace(out)
-    finally:
-        partial.unlink(missing_ok=True)
+    with atomic_write(out) as partial, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr(zipfile.ZipInfo("SystemStructure.ssd", FIXED_DATE), text, zipfile.ZIP_DEFLATED)
+        for name, path in files.items():
+            z.writestr(zipfile.ZipInfo(name, FIXED_DATE), path.read_bytes(), zipfile.ZIP_DEFLATED)
     return out
 
 

@@ -17,18 +17,16 @@ from __future__ import annotations
 import importlib
 import importlib.machinery
 import json
-import os
 import platform
 import re
 import sys
 import sysconfig
-import tempfile
 import uuid
 import zipfile
 from pathlib import Path
 
 import armrobot
-from armrobot.errors import ArmrobotError, refuse_overwrite
+from armrobot.errors import ArmrobotError, atomic_write, refuse_overwrite
 from armrobot.models import library
 from armrobot.models.arms.anthropometry import Subject
 from armrobot.models.robots.params import merged
@@ -147,26 +145,18 @@ def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None 
              "armrobot_version": armrobot.__version__, "token": "{" + str(token) + "}", "model_name": desc.name,
              "python": _python(), "plant": "full" if reduced is None else "reduced", "plant_check": plant_check}
     identifier = _model_identifier(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile(dir=out.parent, prefix=f".{out.name}.", delete=False) as tmp:
-        partial = Path(tmp.name)
-    try:
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:
-            fmu.writestr("modelDescription.xml", model_description(build, identifier))
-            fmu.write(_binary(fmi), f"{_platform_folder(fmi)}/{identifier}.so")
-            package = f"armrobot_{tag}"
-            fmu.writestr(f"resources/{CONFIG_FILE}", (f"module={package}.fmu.slave\n"
-                                                      f"libpython={_libpython()}\nhome={sys.base_prefix}\n"))
-            fmu.writestr(f"resources/{BUILD_FILE}", json.dumps(build, indent=1))
-            fmu.writestr(f"resources/{DESCRIPTION_FILE}", json.dumps(desc.to_dict(), indent=1))
-            if reduced is not None:
-                fmu.writestr(f"resources/{REDUCED_FILE}", reduced.equations.dumps())
-            for name, code in _runtime(package):
-                fmu.writestr(f"resources/{package}/{name}", code)
-        partial.chmod(0o666 & ~_umask())  # as any file the user writes (a temporary file is private)
-        partial.replace(out)  # a complete FMU or none: nothing half-written under the user's name
-    finally:
-        partial.unlink(missing_ok=True)
+    with atomic_write(out) as partial, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:
+        fmu.writestr("modelDescription.xml", model_description(build, identifier))
+        fmu.write(_binary(fmi), f"{_platform_folder(fmi)}/{identifier}.so")
+        package = f"armrobot_{tag}"
+        fmu.writestr(f"resources/{CONFIG_FILE}", (f"module={package}.fmu.slave\n"
+                                                  f"libpython={_libpython()}\nhome={sys.base_prefix}\n"))
+        fmu.writestr(f"resources/{BUILD_FILE}", json.dumps(build, indent=1))
+        fmu.writestr(f"resources/{DESCRIPTION_FILE}", json.dumps(desc.to_dict(), indent=1))
+        if reduced is not None:
+            fmu.writestr(f"resources/{REDUCED_FILE}", reduced.equations.dumps())
+        for name, code in _runtime(package):
+            fmu.writestr(f"resources/{package}/{name}", code)
     return out
 
 
@@ -175,13 +165,6 @@ def plant_inside(fmu: str | Path) -> str:
     with zipfile.ZipFile(fmu) as z:
         build = json.loads(z.read(f"resources/{BUILD_FILE}"))
     return build.get("plant_check", "plant: full")
-
-
-def _umask() -> int:
-    """The process's file-creation mask (read by setting it, then set back at once)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
 
 
 def _model_identifier(out: Path) -> str:

@@ -30,7 +30,7 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 import numpy as np
 
 import armrobot
-from armrobot.errors import ArmrobotError, refuse_overwrite
+from armrobot.errors import ArmrobotError, atomic_write, refuse_overwrite
 
 from .builder import _model_identifier, _platform_folder
 from .modeldescription import UNITS, root_attributes
@@ -252,18 +252,11 @@ def build_controller_fmu(controller, out: str | Path, fmi: int = 2, force: bool 
             shutil.copy(NATIVE / name, staged / name)
         (staged / "config.c").write_text(config_source(controller, variables, token))
         compile_binary(staged, sources, staged / f"{identifier}.so")
-        out.parent.mkdir(parents=True, exist_ok=True)
-        partial = out.with_name(f".{out.name}.part")
-        try:
-            with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:
-                fmu.writestr("modelDescription.xml",
-                             model_description(controller, variables, fmi, identifier, token, sources))
-                fmu.write(staged / f"{identifier}.so", f"{platform_folder}/{identifier}.so")
-                for name in sources:
-                    fmu.write(staged / name, f"sources/{name}")
-                if fmi == 3:
-                    fmu.writestr("sources/buildDescription.xml", build_description(identifier, sources))
-            partial.replace(out)  # a complete FMU or none
-        finally:
-            partial.unlink(missing_ok=True)
+        with atomic_write(out) as partial, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:
+            fmu.writestr("modelDescription.xml", model_description(controller, variables, fmi, identifier, token, sources))
+            fmu.write(staged / f"{identifier}.so", f"{platform_folder}/{identifier}.so")
+            for name in sources:
+                fmu.write(staged / name, f"sources/{name}")
+            if fmi == 3:
+                fmu.writestr("sources/buildDescription.xml", build_description(identifier, sources))
     return out

@@ -1,0 +1,58 @@
+"""atomic_write, the one write-then-rename of every FMU and SSP writer: a failure while
+writing keeps the user's file and leaves no temporary; a success has the user's umask."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from armrobot.controllers.torques import Passive
+from armrobot.errors import atomic_write
+from armrobot.fmu import controllers
+from armrobot.fmu.controllers import build_controller_fmu
+
+USERS = b"the user's own file"
+
+
+def test_a_failure_while_writing_keeps_the_existing_file_and_leaves_no_temporary(tmp_path):
+    out = tmp_path / "model.fmu"
+    out.write_bytes(USERS)
+    with pytest.raises(OSError, match="disk full"):
+        with atomic_write(out) as partial:
+            partial.write_bytes(b"half an FMU")
+            raise OSError("disk full")
+    assert out.read_bytes() == USERS
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model.fmu"]
+
+
+@pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o027, 0o640)])
+def test_a_complete_write_replaces_the_file_with_the_users_umask(umask, mode, tmp_path):
+    out = tmp_path / "new" / "system.ssp"  # its folder is created
+    old = os.umask(umask)
+    try:
+        with atomic_write(out) as partial:
+            assert partial.parent == out.parent and partial != out and not out.exists()
+            partial.write_bytes(b"complete")
+    finally:
+        os.umask(old)
+    assert out.read_bytes() == b"complete"
+    assert out.stat().st_mode & 0o777 == mode
+    assert [p.name for p in out.parent.iterdir()] == ["system.ssp"]
+
+
+def test_a_controller_fmu_that_fails_half_written_keeps_the_users_fmu(tmp_path, monkeypatch):
+    out = tmp_path / "passive.fmu"
+    out.write_bytes(USERS)
+    sizes = []
+
+    def failing(identifier, sources):  # the last member of an FMI 3 controller FMU: the binary is written
+        sizes.extend(p.stat().st_size for p in tmp_path.glob(".passive.fmu.*"))
+        raise OSError("disk full")
+
+    monkeypatch.setattr(controllers, "build_description", failing)
+    with pytest.raises(OSError, match="disk full"):
+        build_controller_fmu(Passive(), out, fmi=3, force=True)
+    assert len(sizes) == 1 and sizes[0] > 1000  # a temporary beside the FMU, half written
+    assert out.read_bytes() == USERS
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["passive.fmu"]
