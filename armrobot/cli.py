@@ -517,6 +517,13 @@ def _output(s, help_text: str) -> None:
     s.add_argument("--force", action="store_true", help="overwrite --out")
 
 
+def _batch_options(s) -> None:
+    """--jobs and --dask of the batch commands (verify, sweep, replay)."""
+    s.add_argument("--jobs", type=int, default=1, help="parallel local processes (default 1)")
+    s.add_argument("--dask", metavar="ADDRESS", help="run on a Dask cluster instead: 'local' (started on this machine "
+                                                    "and closed at the end) or a scheduler's address")
+
+
 def _cosim_parsers(sub) -> None:
     """The co-simulation commands: build-controller-fmu, system, cosim, replay."""
     s = sub.add_parser("build-controller-fmu", help="build a controller FMU (C, FMI 2.0 / 3.0 co-simulation)")
@@ -575,9 +582,7 @@ def _cosim_parsers(sub) -> None:
     s.add_argument("--kp", type=float, default=200.0, help="gain of a controller built per trial (N·m/rad), default 200")
     s.add_argument("--kd", type=float, default=5.0, help="rate gain of a controller built per trial (N·m·s/rad), default 5")
     s.add_argument("--ordering", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
-    s.add_argument("--jobs", type=int, default=1, help="parallel processes")
-    s.add_argument("--dask", metavar="ADDRESS",
-                   help="run the trials on a Dask cluster: 'local' (started and closed here) or a scheduler's address")
+    _batch_options(s)
     s.add_argument("--out", type=Path, default=Path("out/replay"), help="folder for trials.csv, summary.json, figures")
     s.add_argument("--force", action="store_true", help="overwrite the results of an earlier replay in --out")
     s.set_defaults(func=cmd_replay)
@@ -654,9 +659,7 @@ def parser() -> argparse.ArgumentParser:
                    help="own: a file's own robot parameters (4-link), else --model; MODEL: that bundled robot "
                         "for every file (e.g. kinarm-exo, the study's 12-link)")
     s.add_argument("--side", choices=SIDES, help="side to evaluate in files that hold both (default: inferred)")
-    s.add_argument("--jobs", type=int, default=1, help="parallel processes")
-    s.add_argument("--dask", metavar="ADDRESS",
-                   help="run the trials on a Dask cluster: 'local' (started and closed here) or a scheduler's address")
+    _batch_options(s)
     s.add_argument("--out", default="out/verify", help="folder for trials.csv, summary.json and figures")
     s.add_argument("--force", action="store_true", help="overwrite the results of an earlier run in --out")
     s.add_argument("--via-fmu", action="store_true",
@@ -668,9 +671,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("spec", type=Path, help='sweep file (JSON): {"trials": [...], "conditions": [...], "grid": '
                                            '{"robot.L1": [...], "subject.height": [...], '
                                            '"friction.motor1.viscous": [...]}} (README: Parameter sweeps)')
-    s.add_argument("--jobs", type=int, default=1, help="parallel processes")
-    s.add_argument("--dask", metavar="ADDRESS",
-                   help="run on a Dask cluster: 'local' (started and closed here) or a scheduler's address")
+    _batch_options(s)
     s.add_argument("--out", default="out/sweep", help="folder for sweep.csv")
     s.add_argument("--force", action="store_true", help="overwrite an earlier sweep.csv in --out")
     s.set_defaults(func=cmd_sweep)
