@@ -141,9 +141,16 @@ def fmu(name: str, folder: Path, span: float = 1.0, kind: str = "full") -> dict:
 
     robot, arm = (name.split("+")[0], "passive") if "+arm" in name else (name, "none")
     path = build_fmu(robot, folder / f"{name}_{kind}.fmu", arm=arm, fmi=2, plant=kind)
-    return {f"{comm * 1e3:g}ms{'' if read else '_no_outputs'}":
-            statistics.median(fmpy_runs(path, comm, read, span)) / (span / H) * 1e6
-            for comm in (1e-3, 1e-2) for read in (True, False)}
+    per_step = lambda comm, read: statistics.median(fmpy_runs(path, comm, read, span)) / (span / H) * 1e6  # noqa: E731
+    out = {f"{comm * 1e3:g}ms{'' if read else '_no_outputs'}": per_step(comm, read)
+           for comm in (1e-3, 1e-2) for read in (True, False)}
+    if kind == "reduced":  # the same FMU with its native kernel off: every call in Python, as before it
+        os.environ["ARMROBOT_FMU_KERNEL"] = "0"
+        try:
+            out["1ms_kernel_off"] = per_step(1e-3, True)
+        finally:
+            del os.environ["ARMROBOT_FMU_KERNEL"]
+    return out
 
 
 def verify(robot: str) -> dict:
@@ -292,6 +299,10 @@ def main() -> None:
                 print(f"FMU fmpy    {kind:7s} {name:22s} 1 ms {r['1ms']:8.1f} µs/step ({1e3 / r['1ms']:5.1f}× real "
                       f"time, {r['1ms'] / base:4.2f}× in process, outputs {100 * share:3.0f} %), 10 ms "
                       f"{r['10ms']:8.1f} µs per 1 ms ({1e3 / r['10ms']:5.1f}× real time)")
+                if "1ms_kernel_off" in r:
+                    off = r["1ms_kernel_off"]
+                    print(f"            {'':7s} {'':22s} 1 ms with the native kernel off (all in Python) {off:8.1f} "
+                          f"µs/step; the kernel is {off / r['1ms']:5.1f}× faster")
     acc = accuracy_ours()
     results["accuracy_ours_1ms_rad"] = acc["error_rad"]
     results["accuracy_reduced_1ms_rad"] = acc["reduced_error_rad"]

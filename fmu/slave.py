@@ -70,6 +70,7 @@ class Slave:
         self.refused: list[str] = []  # parameters refused before initialisation
         self._resolved: dict[tuple[str, bytes], list[str]] = {}  # value references -> names, by request
         self._kernel_cache: dict = {}  # the native kernel's static part (armrobot.fmu.kernel.pack)
+        self._kernel_on = False
         self._info(f"instance {instance_name!r} of {self.unit.build['robot']} (arm {self.unit.build['arm']}), "
                    f"Python {sys.version.split()[0]}")
 
@@ -206,10 +207,14 @@ class Slave:
         from .kernel import pack
 
         try:
-            return OK, pack(self.unit, self._kernel_cache)
+            blob = pack(self.unit, self._kernel_cache)
         except Exception as e:
             self.log.append((WARNING, "logStatusWarning", f"armrobot FMU: native kernel off: {e}"))
-            return OK, EMPTY
+            blob = EMPTY
+        if bool(blob) != self._kernel_on:
+            self._kernel_on = bool(blob)
+            self._info("native kernel on: the binary steps the reduced plant" if blob else "native kernel off")
+        return OK, blob
 
     def kernel_sync(self, data: bytes) -> tuple[int, bytes]:
         """Take over the state the native kernel reached (before any call it forwards)."""
