@@ -29,7 +29,6 @@ import armrobot
 from armrobot.errors import ArmrobotError, atomic_write, refuse_overwrite
 from armrobot.models import library
 from armrobot.models.arms.anthropometry import Subject
-from armrobot.models.robots.params import merged
 from armrobot.plant.audit import audit
 from armrobot.plant.reduced_plant import select
 from armrobot.plant.system import Plant
@@ -77,13 +76,14 @@ def _arm_of(desc) -> str:
 
 
 def _model_for(model: str, side: str, arm: str | None, parameters, subject: Subject | None):
-    """(description, arm, robot, full robot parameters or None) for a bundled robot or a description file."""
+    """(description, arm, robot, full robot parameters, whether they are fitted to the subject) for a
+    bundled robot, (description, arm, None, None, False) for a description file."""
     if Path(model).suffix == ".json":
         desc = library.model(model, side, parameters, subject)
         found = _arm_of(desc)
         if arm not in (None, found):
             raise ArmrobotError(f"build-fmu: {model} describes a model with arm: {found}, not --arm {arm}")
-        return desc, found, None, None
+        return desc, found, None, None, False
     robot = model[: -len(library.COUPLED)] if model.endswith(library.COUPLED) else model
     if robot not in library.ROBOTS:
         raise ArmrobotError(f"build-fmu: unknown model {model!r}; bundled robots: {', '.join(library.ROBOTS)} "
@@ -95,10 +95,12 @@ def _model_for(model: str, side: str, arm: str | None, parameters, subject: Subj
     if arm not in ARM_OPTIONS:
         raise ArmrobotError(f"build-fmu: --arm must be one of {', '.join(ARM_OPTIONS)}")
     name = robot + (library.COUPLED if arm != "none" else "")
-    desc = library.model(name, side, parameters, subject, passive_moments=arm == "passive")
+    # read once; the complete set gives the model and the fit `parameters` give
+    base, fit = library.robot_parameters(robot, parameters)
+    desc = library.model(name, side, base, subject, passive_moments=arm == "passive")
     # the robot's own (unfitted, complete) parameters go along, so that a rebuild for another
     # side or subject at instantiation reads no package file
-    return desc, arm, robot, dict(merged(parameters, library.ROBOTS[robot].DEFAULT_PARAMETERS)[0])
+    return desc, arm, robot, dict(base), fit
 
 
 def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None = None, fmi: int = 2,
@@ -121,7 +123,7 @@ def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None 
     refuse_overwrite(out, force)
     if fmi not in (2, 3):
         raise ArmrobotError("build-fmu: --fmi must be 2 or 3")
-    desc, arm, robot, base = _model_for(model, side, arm, parameters, subject)
+    desc, arm, robot, base, fit = _model_for(model, side, arm, parameters, subject)
     result = audit(desc)
     if not result.consistent:
         problems = "; ".join(result.violations) or result.assembly_error or (
@@ -140,7 +142,7 @@ def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None 
     tag = token.hex[:12]
     build = {"robot": robot if robot is not None else str(model), "side": side, "arm": arm, "fmi": fmi,
              "parameters": base,
-             "fit_to_subject": robot is not None and library.fits_subject(robot, parameters),
+             "fit_to_subject": fit,
              "subject": subject_info,
              "armrobot_version": armrobot.__version__, "token": "{" + str(token) + "}", "model_name": desc.name,
              "python": _python(), "plant": "full" if reduced is None else "reduced", "plant_check": plant_check}

@@ -33,15 +33,15 @@ def coupled(robot: str, side: str = "right", parameters: str | Path | dict | Non
 
     The robot (its bundled parameters, changed by `parameters` if given) is fitted to the
     subject's upper-arm and hand-rest lengths, as a Kinarm calibration would, when `fit`
-    is true — by default unless `parameters` change those lengths (:func:`fits_subject`):
+    is true — by default unless `parameters` change those lengths (:func:`robot_parameters`):
     lengths given are used as they are, and the coupling reports any misalignment of the
     axes they leave.
     """
     module = ROBOTS[robot]
     arm = mobl_arms.build(subject, passive_moments)
     lengths = arm.metadata["subject"]["lengths"]
-    parameters, changed = P.merged(parameters, module.DEFAULT_PARAMETERS)  # read once: the fit default needs it too
-    fit = _keeps_fitted(module, changed) if fit is None else fit
+    parameters, fits = robot_parameters(robot, parameters)
+    fit = fits if fit is None else fit
     if fit:
         parameters = P.ParameterSet(module.fit(parameters, lengths["upper_arm"], lengths["forearm"] + lengths["hand"]),
                                     f"{parameters.source} fitted to the subject")
@@ -51,16 +51,17 @@ def coupled(robot: str, side: str = "right", parameters: str | Path | dict | Non
     return couple(robot_desc, arm)[0]
 
 
-def fits_subject(robot: str, parameters: str | Path | dict | None) -> bool:
-    """Whether robot `robot` with `parameters` is fitted to a subject's arm: unless they
-    change one of the lengths the fit sets (its upper arm and hand rest)."""
+def robot_parameters(robot: str, parameters: str | Path | dict | None) -> tuple[P.ParameterSet, bool]:
+    """Robot `robot`'s complete parameter set, `parameters` (file or dict, all or some; None:
+    none) laid over its bundled set, and whether coupling fits it to a subject's arm: unless
+    `parameters` change one of the lengths the fit sets (its upper arm and hand rest).
+
+    The set is read once here; passing it on (to :func:`model`, :func:`coupled`) gives the
+    same model and the same fit as passing `parameters`, since it changes the same names.
+    """
     module = ROBOTS[robot]
-    return parameters is None or _keeps_fitted(module, P.merged(parameters, module.DEFAULT_PARAMETERS)[1])
-
-
-def _keeps_fitted(module, changed: list[str]) -> bool:
-    """Whether the `changed` parameter names leave every length the robot's fit sets alone."""
-    return not set(changed) & set(module.FITTED)
+    values, changed = P.merged(parameters, module.DEFAULT_PARAMETERS)
+    return values, not set(changed) & set(module.FITTED)
 
 
 def model(name: str, side: str = "right", parameters: str | Path | dict | None = None,

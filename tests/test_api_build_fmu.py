@@ -135,3 +135,26 @@ def test_a_description_file_fmu_refuses_another_side_in_one_line(tmp_path):
     unit.set("side", "left")
     with pytest.raises(UnitError, match="description file .* side and subject are fixed"):
         unit.description()
+
+
+@pytest.mark.parametrize("given, fitted", [({"L1": 0.31}, False), ({"MOTOR1_I": 0.002}, True)])
+def test_a_parameter_file_is_read_once_for_the_model_and_the_fit_the_library_gives(given, fitted, tmp_path,
+                                                                                  monkeypatch):
+    from armrobot.fmu.builder import build_fmu
+    from armrobot.fmu.unit import BUILD_FILE, DESCRIPTION_FILE
+    from armrobot.models import library
+    from armrobot.models.robots import params
+
+    path = tmp_path / "mine.json"
+    path.write_text(json.dumps(given))
+    expected = library.model("kinarm-exo-4link+arm", parameters=path, passive_moments=True)  # the oracle
+    reads, read = [], params.read_json_object
+    monkeypatch.setattr(params, "read_json_object", lambda source: reads.append(source) or read(source))
+    fmu = build_fmu("kinarm-exo-4link", tmp_path / "mine.fmu", arm="passive", parameters=path)
+    assert reads == [path]
+    build = json.loads(_read(fmu, f"resources/{BUILD_FILE}"))
+    assert build["fit_to_subject"] is fitted
+    assert build["parameters"] == {**params.load(params.bundled("kinarm_exo_4link_params.json")), **given}
+    assert json.loads(_read(fmu, f"resources/{DESCRIPTION_FILE}")) == json.loads(json.dumps(expected.to_dict()))
+    upper_arm = expected.metadata["arm"]["subject"]["lengths"]["upper_arm"]
+    assert expected.metadata["robot"]["parameters"]["L1"] == (upper_arm if fitted else 0.31)
