@@ -21,7 +21,7 @@ from setuptools import Extension, setup
 ROOT = Path(__file__).resolve().parent
 NOT_PACKAGES = {"tests"}                     # top-level folders with an __init__.py that do not ship
 DATA_SUFFIXES = {".json", ".c3d", ".c", ".h"}  # descriptions and parameter sets, bundled trials, FMU sources
-NATIVE = ["fmu/native/python_api.c", "fmu/native/bridge.c"]
+NATIVE = ["fmu/native/python_api.c", "fmu/native/bridge.c", "fmu/native/kernel.c"]
 
 
 def package_folders(root: Path = ROOT) -> dict[str, str]:
@@ -54,10 +54,13 @@ def package_data(packages: dict[str, str], root: Path = ROOT) -> dict[str, list[
 def fmi_binary(version: int) -> Extension:
     """The FMI `version` shared library (armrobot.fmu._fmi<version>_binary)."""
     return Extension(f"armrobot.fmu._fmi{version}_binary", NATIVE + [f"fmu/native/fmi{version}.c"],
-                     depends=["fmu/native/python_api.h", "fmu/native/bridge.h"],
-                     extra_compile_args=["-std=c11", "-fvisibility=hidden", "-Wall"],
+                     depends=["fmu/native/python_api.h", "fmu/native/bridge.h", "fmu/native/kernel.h"],
+                     # the native kernel must step bit for bit as Python does: no fused multiply-add, and
+                     # sin/cos called as written (GCC would merge a pair into one sincos call)
+                     extra_compile_args=["-std=c11", "-fvisibility=hidden", "-Wall", "-ffp-contract=off",
+                                         "-fno-builtin-sin", "-fno-builtin-cos"],
                      extra_link_args=["-Wl,--no-undefined"],  # the binary must be complete: it links no libpython
-                     libraries=["dl", "pthread"])
+                     libraries=["dl", "pthread", "m"])
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 #define _GNU_SOURCE
 #include "bridge.h"
 
+#include "kernel.h"
 #include "python_api.h"
 
 #include <ctype.h>
@@ -22,6 +23,9 @@ struct Bridge {
     void *environment;
     char *strings; /* the last string values got, NUL-separated */
     const char **string_values;
+    int has_kernel; /* the slave has a kernel() method (an older slave has none) */
+    Kernel *kernel; /* the native kernel, NULL when inactive: every call goes to Python */
+    int dirty;      /* the kernel's state changed since it was loaded: Python must be synced */
 };
 
 typedef struct {
@@ -168,7 +172,8 @@ static PyObject *build_arguments(const PythonApi *py, const char *format, ...)
     return t;
 }
 
-int bridge_call(Bridge *b, const char *method, void **out, size_t *out_size, const char *format, ...)
+/* bridge_call without the kernel protocol: the slave's method itself */
+static int call_slave(Bridge *b, const char *method, void **out, size_t *out_size, const char *format, va_list ap)
 {
     const PythonApi *py = b->py;
     char text[2048];
@@ -177,10 +182,7 @@ int bridge_call(Bridge *b, const char *method, void **out, size_t *out_size, con
     messages.n = 0;
     if (out) { *out = NULL; *out_size = 0; }
     PyGILState_STATE gil = py->PyGILState_Ensure();
-    va_list ap;
-    va_start(ap, format);
     PyObject *args = arguments(py, format, ap);
-    va_end(ap);
     PyObject *f = args ? py->PyObject_GetAttrString(b->slave, method) : NULL;
     PyObject *r = f ? py->PyObject_CallObject(f, args) : NULL;
     char *data = NULL;
@@ -218,8 +220,85 @@ int bridge_call(Bridge *b, const char *method, void **out, size_t *out_size, con
     return status;
 }
 
+static int call_slave_with(Bridge *b, const char *method, void **out, size_t *out_size, const char *format, ...)
+{
+    va_list ap;
+    va_start(ap, format);
+    int s = call_slave(b, method, out, out_size, format, ap);
+    va_end(ap);
+    return s;
+}
+
+/* Before a call into Python: hand the kernel's state to the slave if it moved since the load. */
+static int sync_kernel(Bridge *b, const char *method)
+{
+    if (!b->kernel || !b->dirty)
+        return STATUS_OK;
+    size_t size;
+    const double *data = kernel_sync(b->kernel, &size);
+    int s = call_slave_with(b, "kernel_sync", NULL, NULL, "b", (const char *)data, size);
+    if (s > STATUS_WARNING) {
+        char message[256];
+        snprintf(message, sizeof message, "armrobot FMU: native kernel: the state could not be handed to Python; "
+                 "%s not called", method);
+        bridge_log(b, s, message);
+    } else {
+        b->dirty = 0;
+    }
+    return s;
+}
+
+/* After a call into Python: the kernel of the slave's new state (or none). */
+static void load_kernel(Bridge *b)
+{
+    kernel_free(b->kernel);
+    b->kernel = NULL;
+    b->dirty = 0;
+    if (!b->has_kernel)
+        return;
+    void *blob;
+    size_t size;
+    int s = call_slave_with(b, "kernel", &blob, &size, "");
+    if (s <= STATUS_WARNING && size > 0) {
+        char why[512], message[600];
+        b->kernel = kernel_load(blob, size, why, sizeof why);
+        if (!b->kernel) {
+            snprintf(message, sizeof message, "armrobot FMU: native kernel refused: %s", why);
+            bridge_log(b, STATUS_ERROR, message);
+        }
+    }
+    free(blob);
+}
+
+int bridge_call(Bridge *b, const char *method, void **out, size_t *out_size, const char *format, ...)
+{
+    if (out) { *out = NULL; *out_size = 0; }
+    int s = sync_kernel(b, method);
+    if (s > STATUS_WARNING)
+        return s;
+    va_list ap;
+    va_start(ap, format);
+    s = call_slave(b, method, out, out_size, format, ap);
+    va_end(ap);
+    load_kernel(b);
+    return s;
+}
+
+int bridge_do_step(Bridge *b, double t, double h)
+{
+    if (b->kernel && kernel_step(b->kernel, t, h)) {
+        b->dirty = 1;
+        return STATUS_OK;
+    }
+    return bridge_call(b, "do_step", NULL, NULL, "dd", t, h); /* Python takes it or says why not */
+}
+
 int bridge_time(Bridge *b, double *time)
 {
+    if (b->kernel) {
+        *time = kernel_time(b->kernel);
+        return STATUS_OK;
+    }
     void *out;
     size_t size;
     int s = bridge_call(b, "current_time", &out, &size, "");
@@ -278,8 +357,13 @@ Bridge *bridge_new(const char *resources, const char *instance_name, const char 
     if (make) py->Py_DecRef(make);
     if (module) py->Py_DecRef(module);
     if (folder) py->Py_DecRef(folder);
-    if (b->slave)
+    if (b->slave) {
+        PyObject *kernel = py->PyObject_GetAttrString(b->slave, "kernel");
+        b->has_kernel = kernel != NULL;
+        if (kernel) py->Py_DecRef(kernel);
+        if (py->PyErr_Occurred()) py->PyErr_Clear(); /* no kernel(): everything runs in Python */
         collect_log(b, &messages);
+    }
     py->PyGILState_Release(gil);
     emit_log(b, &messages);
     if (!b->slave) {
@@ -295,9 +379,17 @@ Bridge *bridge_new(const char *resources, const char *instance_name, const char 
     return b;
 }
 
+/* Whether a get or set of `kind` is the kernel's to answer (float64 only, whole arrays). */
+static int kernel_kind(const Bridge *b, const char *kind, size_t n, size_t size)
+{
+    return b->kernel && strcmp(kind, "float64") == 0 && size == n * sizeof(double);
+}
+
 int bridge_get_values(Bridge *b, const char *kind, const unsigned *vr, size_t n, void *values, size_t size)
 {
     if (n == 0)
+        return STATUS_OK;
+    if (kernel_kind(b, kind, n, size) && kernel_get(b->kernel, vr, n, values))
         return STATUS_OK;
     void *out;
     size_t got;
@@ -314,6 +406,10 @@ int bridge_set_values(Bridge *b, const char *kind, const unsigned *vr, size_t n,
 {
     if (n == 0)
         return STATUS_OK;
+    if (kernel_kind(b, kind, n, size) && kernel_set_inputs(b->kernel, vr, n, values)) {
+        b->dirty = 1;
+        return STATUS_OK;
+    }
     return bridge_call(b, "set", NULL, NULL, "sbb", kind, (const char *)vr, n * sizeof *vr, (const char *)values,
                        size);
 }
@@ -447,6 +543,7 @@ void bridge_free(Bridge *b)
     py->Py_DecRef(b->slave);
     if (py->PyErr_Occurred()) py->PyErr_Clear();
     py->PyGILState_Release(gil);
+    kernel_free(b->kernel);
     free(b->strings);
     free(b->string_values);
     free(b);

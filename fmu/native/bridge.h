@@ -26,6 +26,13 @@ Bridge *bridge_new(const char *resources, const char *instance_name, const char 
  * malloc'ed copy of the returned bytes (free it) and *out_size its length. */
 int bridge_call(Bridge *bridge, const char *method, void **out, size_t *out_size, const char *format, ...);
 
+/* doStep from `t` over `h` (s): in the native kernel when it is active and can take the
+ * step, else by the slave's do_step (which then reports why a step is refused). Every
+ * other call into Python first hands the kernel's state to the slave (kernel_sync) and
+ * afterwards reloads the kernel (kernel); gets and sets of float64 inputs and outputs the
+ * kernel holds, and the time, are answered in C. */
+int bridge_do_step(Bridge *bridge, double t, double h);
+
 /* The slave's time (s): where the last successful step ended. */
 int bridge_time(Bridge *bridge, double *time);
 

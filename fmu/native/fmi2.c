@@ -278,8 +278,7 @@ FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
 {
     (void)noSetFMUStatePriorToCurrentPoint;
     CHECK(c);
-    return (fmi2Status)bridge_call(BRIDGE(c), "do_step", NULL, NULL, "dd", currentCommunicationPoint,
-                                   communicationStepSize);
+    return (fmi2Status)bridge_do_step(BRIDGE(c), currentCommunicationPoint, communicationStepSize);
 }
 
 FMI2_EXPORT fmi2Status fmi2CancelStep(fmi2Component c)

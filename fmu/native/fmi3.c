@@ -441,8 +441,7 @@ FMI3_EXPORT fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 currentCommunicati
 {
     (void)noSetFMUStatePriorToCurrentPoint;
     CHECK(c);
-    fmi3Status s = (fmi3Status)bridge_call(BRIDGE(c), "do_step", NULL, NULL, "dd", currentCommunicationPoint,
-                                           communicationStepSize);
+    fmi3Status s = (fmi3Status)bridge_do_step(BRIDGE(c), currentCommunicationPoint, communicationStepSize);
     if (eventHandlingNeeded) *eventHandlingNeeded = false;
     if (terminateSimulation) *terminateSimulation = false;
     if (earlyReturn) *earlyReturn = false;

@@ -1,0 +1,874 @@
+/* The reduced plant's native kernel; see kernel.h.
+ *
+ * Every arithmetic expression of the step is written in the order Python evaluates its
+ * counterpart (left to right, no reassociation, no fused multiply-add), and the
+ * transcendental functions are glibc's, which Python's math module calls too: the state
+ * after a step is bit-identical to ReducedStepper's.
+ */
+#include "kernel.h"
+
+#include <limits.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+enum { FORCE_FRICTION = 0, FORCE_PASSIVE = 1 };
+enum { MOTION_FIXED = 0, MOTION_ROTATION = 1, MOTION_TRANSLATION = 2 };
+enum { AFFINE_POSITION = 0, AFFINE_RATE = 1 };
+enum { SLOT_INPUT, SLOT_AFFINE, SLOT_POSITION, SLOT_WRENCH };
+enum { WRENCH_UNKNOWN, WRENCH_READY, WRENCH_SINGULAR };
+
+typedef struct { double c0, s1, s2; int independent; } Coord;  /* q = θ_k, or c0 + s1 θ1 + s2 θ2 */
+typedef struct { int kind, row; double c0, s1, s2, p[6]; } Force;
+typedef struct { unsigned vr; double value, applied, gain; int row; double s1, s2; } Input;
+typedef struct { double c0, s1, s2, low, high; } Range;
+typedef struct { int row; double weight; } Term;
+typedef struct { unsigned vr; int kind; double offset; size_t first, n_terms; } Affine;
+typedef struct {
+    int parent, motion, row;
+    double R_f[9], p_f[3], u[3], mass, com[3], inertia[9]; /* inertia as a full symmetric matrix */
+} Element;
+/* an element's frame in ground at the current state, and the inverse dynamics' work */
+typedef struct { double R[9], p[3], axis[3], w[3], alpha[3], acc[3], F[3], N[3]; } Pose;
+typedef struct { unsigned vr; int element, relative; double point[3], direction[3]; } Position;
+typedef struct { unsigned vr; int kind; size_t index; } Slot; /* sorted by vr */
+
+struct Kernel {
+    double time, x[4], max_step, sigma[2];
+    double mass[9];     /* a11 b11 c11 a12 b12 c12 a22 b22 c22 */
+    double gravity[14]; /* g10..g16, g20..g26 */
+    double g[3];        /* the model's gravity vector (m/s²), ground */
+    size_t n_coords, n_forces, n_inputs, n_ranges, n_affine, n_terms, n_elements, n_positions, n_slots;
+    Coord *coords;
+    Force *forces;
+    Input *inputs;
+    Range *ranges;
+    Affine *affine;
+    Term *terms;
+    Element *elements;
+    Position *positions;
+    Slot *slots;
+    int has_wrench, wrench_element, wrench_path[6];
+    double wrench_origin[3];
+    /* state-dependent work, allocated at load */
+    double *q, *qd, *qdd; /* per COORDS row */
+    Pose *poses;
+    double *sync;
+    int coords_ready, poses_ready, wrench_state;
+    double wrench[6];
+};
+
+/* -- the reduced dynamics (plant/reduced.py, models/forces.py, plant/reduced_plant.py) --- */
+
+/* PassiveMoment.moment / JointFriction.moment */
+static double force_moment(const Force *f, double q, double qd)
+{
+    const double *p = f->p;
+    if (f->kind == FORCE_FRICTION)
+        return -p[0] * qd - p[1] * tanh(qd / p[2]);
+    return p[0] * exp(-p[2] * (q - p[3])) - p[1] * exp(-p[2] * (p[4] - q)) - p[5] * qd;
+}
+
+/* ForceMap.__call__: the reduced force of every element, evaluated on its own coordinate */
+static void reduced_forces(const Kernel *k, double t1, double t2, double w1, double w2, double *f1, double *f2)
+{
+    double r1 = 0.0, r2 = 0.0;
+    for (size_t i = 0; i < k->n_forces; ++i) {
+        const Force *f = &k->forces[i];
+        double m = force_moment(f, f->c0 + f->s1 * t1 + f->s2 * t2, f->s1 * w1 + f->s2 * w2);
+        r1 = r1 + f->s1 * m;
+        r2 = r2 + f->s2 * m;
+    }
+    *f1 = r1;
+    *f2 = r2;
+}
+
+/* _acceleration_function: θ'' from M̄ θ'' = u + g - c (+ forces), the terms of _terms_function */
+static void acceleration(const Kernel *k, double t1, double t2, double w1, double w2, double u1, double u2,
+                         double *a1, double *a2)
+{
+    if (k->n_forces) { /* Python adds no force term at all without elements (-0.0 + 0.0 is +0.0) */
+        double f1, f2;
+        reduced_forces(k, t1, t2, w1, w2, &f1, &f2);
+        u1 = u1 + f1;
+        u2 = u2 + f2;
+    }
+    const double s1 = k->sigma[0], s2 = k->sigma[1], *M = k->mass, *G = k->gravity;
+    const double a11 = M[0], b11 = M[1], c11 = M[2], a12 = M[3], b12 = M[4], c12 = M[5];
+    const double a22 = M[6], b22 = M[7], c22 = M[8];
+    double d = s1 * t1 + s2 * t2;
+    double cd = cos(d), sd = sin(d);
+    double d11 = c11 * cd - b11 * sd, d12 = c12 * cd - b12 * sd, d22 = c22 * cd - b22 * sd;
+    double sw = s1 * w1 + s2 * w2;
+    double half = 0.5 * (d11 * w1 * w1 + 2.0 * d12 * w1 * w2 + d22 * w2 * w2);
+    double ct1 = cos(t1), st1 = sin(t1), ct2 = cos(t2), st2 = sin(t2);
+    double m11 = a11 + b11 * cd + c11 * sd, m12 = a12 + b12 * cd + c12 * sd, m22 = a22 + b22 * cd + c22 * sd;
+    double c1 = (d11 * w1 + d12 * w2) * sw - s1 * half, c2 = (d12 * w1 + d22 * w2) * sw - s2 * half;
+    double g1 = G[0] + G[1] * ct1 + G[2] * st1 + G[3] * ct2 + G[4] * st2 + G[5] * cd + G[6] * sd;
+    double g2 = G[7] + G[8] * ct1 + G[9] * st1 + G[10] * ct2 + G[11] * st2 + G[12] * cd + G[13] * sd;
+    double r1 = u1 + g1 - c1, r2 = u2 + g2 - c2;
+    double det = m11 * m22 - m12 * m12;
+    *a1 = (m22 * r1 - m12 * r2) / det;
+    *a2 = (m11 * r2 - m12 * r1) / det;
+}
+
+/* ReducedPlant.rk4_step with the loads held (u0 = um = u1) */
+static void rk4_step(const Kernel *k, double x[4], double h, double u1, double u2)
+{
+    double t1 = x[0], t2 = x[1], w1 = x[2], w2 = x[3];
+    double a1, a2, b1, b2, c1, c2, d1, d2;
+    acceleration(k, t1, t2, w1, w2, u1, u2, &a1, &a2);
+    double hh = 0.5 * h;
+    double p1 = w1 + hh * a1, p2 = w2 + hh * a2, v1 = w1, v2 = w2;
+    acceleration(k, t1 + hh * w1, t2 + hh * w2, p1, p2, u1, u2, &b1, &b2);
+    acceleration(k, t1 + hh * p1, t2 + hh * p2, w1 + hh * b1, w2 + hh * b2, u1, u2, &c1, &c2);
+    double q1 = w1 + hh * b1, q2 = w2 + hh * b2;
+    double e1 = w1 + h * c1, e2 = w2 + h * c2;
+    acceleration(k, t1 + h * q1, t2 + h * q2, e1, e2, u1, u2, &d1, &d2);
+    double s = h / 6.0;
+    x[0] = t1 + s * (v1 + 2.0 * p1 + 2.0 * q1 + e1);
+    x[1] = t2 + s * (v2 + 2.0 * p2 + 2.0 * q2 + e2);
+    x[2] = w1 + s * (a1 + 2.0 * b1 + 2.0 * c1 + d1);
+    x[3] = w2 + s * (a2 + 2.0 * b2 + 2.0 * c2 + d2);
+}
+
+/* ReducedPlant.reduced_loads of the inputs' values (current or applied), as PlantUnit maps them */
+static void reduced_loads(const Kernel *k, int applied, double *u1, double *u2)
+{
+    double r1 = 0.0, r2 = 0.0;
+    for (size_t i = 0; i < k->n_inputs; ++i) {
+        const Input *in = &k->inputs[i];
+        double load = (applied ? in->applied : in->value) * in->gain;
+        r1 = r1 + in->s1 * load;
+        r2 = r2 + in->s2 * load;
+    }
+    *u1 = r1;
+    *u2 = r2;
+}
+
+/* ReducedStepper._commit's range check */
+static int in_ranges(const Kernel *k, const double x[4])
+{
+    for (size_t i = 0; i < k->n_ranges; ++i) {
+        const Range *r = &k->ranges[i];
+        double q = r->c0 + r->s1 * x[0] + r->s2 * x[1];
+        if (!(r->low <= q && q <= r->high))
+            return 0;
+    }
+    return 1;
+}
+
+/* the state or the applied inputs changed: every cached output is stale */
+static void invalidate_outputs(Kernel *k)
+{
+    k->coords_ready = k->poses_ready = 0;
+    k->wrench_state = WRENCH_UNKNOWN;
+}
+
+int kernel_step(Kernel *k, double t, double h)
+{
+    /* the refusals of Slave.do_step and PlantUnit.do_step: Python gives their messages */
+    if (!(fabs(t - k->time) <= 1e-9 * fmax(1.0, fabs(t))) || !(isfinite(h) && h > 0))
+        return 0;
+    for (size_t i = 0; i < k->n_inputs; ++i)
+        if (!isfinite(k->inputs[i].value))
+            return 0;
+    double n = ceil(h / k->max_step - 1e-9); /* plant.stepping.equal_steps */
+    n = n < 1.0 ? 1.0 : n;
+    if (!(n <= 1e9)) /* Python would grind through it; not a fast step */
+        return 0;
+    double hs = h / n, u1, u2, x[4];
+    reduced_loads(k, 0, &u1, &u2);
+    memcpy(x, k->x, sizeof x);
+    for (long s = 0; s < (long)n; ++s)
+        rk4_step(k, x, hs, u1, u2);
+    if (!(isfinite(x[0]) && isfinite(x[1]) && isfinite(x[2]) && isfinite(x[3])) || !in_ranges(k, x))
+        return 0;
+    memcpy(k->x, x, sizeof x);
+    k->time = t + h; /* PlantUnit.do_step: current_time + step_size */
+    for (size_t i = 0; i < k->n_inputs; ++i)
+        k->inputs[i].applied = k->inputs[i].value;
+    invalidate_outputs(k);
+    return 1;
+}
+
+/* -- coordinates and the kinematic tree ------------------------------------------------ */
+
+/* q, q', q'' of every COORDS row at the state, with the reduced accelerations (a1, a2) */
+static void coordinates(Kernel *k, double a1, double a2)
+{
+    const double *x = k->x;
+    for (size_t i = 0; i < k->n_coords; ++i) {
+        const Coord *c = &k->coords[i];
+        if (c->independent >= 0) {
+            k->q[i] = x[c->independent];
+            k->qd[i] = x[2 + c->independent];
+            k->qdd[i] = c->independent ? a2 : a1;
+        } else {
+            k->q[i] = c->c0 + c->s1 * x[0] + c->s2 * x[1];
+            k->qd[i] = c->s1 * x[2] + c->s2 * x[3];
+            k->qdd[i] = c->s1 * a1 + c->s2 * a2;
+        }
+    }
+}
+
+static void ensure_coordinates(Kernel *k)
+{
+    if (!k->coords_ready) /* q'' is only read by the wrench, which passes the accelerations */
+        coordinates(k, 0.0, 0.0);
+    k->coords_ready = 1;
+}
+
+static double dot(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+static void cross(const double a[3], const double b[3], double out[3])
+{
+    double c[3] = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+    memcpy(out, c, sizeof c);
+}
+
+static void axpy(double out[3], double s, const double v[3]) /* out += s v */
+{
+    for (int i = 0; i < 3; ++i)
+        out[i] += s * v[i];
+}
+
+static void mat_vec(const double A[9], const double v[3], double out[3])
+{
+    double r[3];
+    for (int i = 0; i < 3; ++i)
+        r[i] = A[3 * i] * v[0] + A[3 * i + 1] * v[1] + A[3 * i + 2] * v[2];
+    memcpy(out, r, sizeof r);
+}
+
+static void mat_t_vec(const double A[9], const double v[3], double out[3]) /* Aᵀ v */
+{
+    double r[3];
+    for (int i = 0; i < 3; ++i)
+        r[i] = A[i] * v[0] + A[3 + i] * v[1] + A[6 + i] * v[2];
+    memcpy(out, r, sizeof r);
+}
+
+static void mat_mul(const double A[9], const double B[9], double out[9])
+{
+    double r[9];
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+            r[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
+    memcpy(out, r, sizeof r);
+}
+
+/* rotation_about: I cos q + sin q [u]× + (1 - cos q) u uᵀ */
+static void rotation_about(const double u[3], double q, double R[9])
+{
+    double c = cos(q), s = sin(q), v = 1.0 - c;
+    double ux[9] = {0.0, -u[2], u[1], u[2], 0.0, -u[0], -u[1], u[0], 0.0};
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+            R[3 * i + j] = (i == j ? c : 0.0) + s * ux[3 * i + j] + v * u[i] * u[j];
+}
+
+static const Pose GROUND_POSE = {{1, 0, 0, 0, 1, 0, 0, 0, 1}, {0}, {0}, {0}, {0}, {0}, {0}, {0}};
+
+static const Pose *parent_pose(const Kernel *k, int parent) { return parent < 0 ? &GROUND_POSE : &k->poses[parent]; }
+
+/* Every element's frame (R, p) in ground from the coordinates, parents first; with `rates`
+ * also its angular velocity and acceleration and its origin's acceleration. */
+static void tree_pass(Kernel *k, int rates)
+{
+    for (size_t e = 0; e < k->n_elements; ++e) {
+        const Element *el = &k->elements[e];
+        const Pose *P = parent_pose(k, el->parent);
+        Pose *E = &k->poses[e];
+        double R0[9], p0[3], a[3];
+        mat_mul(P->R, el->R_f, R0);
+        mat_vec(P->R, el->p_f, p0);
+        for (int i = 0; i < 3; ++i)
+            p0[i] += P->p[i];
+        mat_vec(R0, el->u, a);
+        memcpy(E->axis, a, sizeof a);
+        memcpy(E->p, p0, sizeof p0);
+        double q = el->row >= 0 ? k->q[el->row] : 0.0;
+        if (el->motion == MOTION_ROTATION) {
+            double Rq[9];
+            rotation_about(el->u, q, Rq);
+            mat_mul(R0, Rq, E->R);
+        } else {
+            memcpy(E->R, R0, sizeof R0);
+            if (el->motion == MOTION_TRANSLATION)
+                axpy(E->p, q, a);
+        }
+        if (!rates)
+            continue;
+        double qd = el->row >= 0 ? k->qd[el->row] : 0.0, qdd = el->row >= 0 ? k->qdd[el->row] : 0.0;
+        double r[3] = {E->p[0] - P->p[0], E->p[1] - P->p[1], E->p[2] - P->p[2]}, t[3], wr[3], aqd[3];
+        /* acc = acc_P + α_P × r + ω_P × (ω_P × r) */
+        memcpy(E->acc, P->acc, sizeof E->acc);
+        cross(P->alpha, r, t);
+        axpy(E->acc, 1.0, t);
+        cross(P->w, r, wr);
+        cross(P->w, wr, t);
+        axpy(E->acc, 1.0, t);
+        memcpy(E->w, P->w, sizeof E->w);
+        memcpy(E->alpha, P->alpha, sizeof E->alpha);
+        for (int i = 0; i < 3; ++i)
+            aqd[i] = a[i] * qd;
+        cross(P->w, aqd, t); /* ω_P × (a q'): the Coriolis term of a moving joint */
+        if (el->motion == MOTION_ROTATION) {
+            axpy(E->w, 1.0, aqd);
+            axpy(E->alpha, qdd, a);
+            axpy(E->alpha, 1.0, t);
+        } else if (el->motion == MOTION_TRANSLATION) {
+            axpy(E->acc, qdd, a);
+            axpy(E->acc, 2.0, t);
+        }
+    }
+}
+
+static void ensure_poses(Kernel *k)
+{
+    if (k->poses_ready)
+        return;
+    ensure_coordinates(k);
+    tree_pass(k, 0);
+    k->poses_ready = 1;
+}
+
+/* -- outputs ------------------------------------------------------------------------- */
+
+/* as plant.control's variables(): offset + sum(weight * q_row), the sum from 0 in order */
+static double affine_output(const Kernel *k, const Affine *a)
+{
+    const double *v = a->kind == AFFINE_POSITION ? k->q : k->qd;
+    double sum = 0.0;
+    for (size_t i = 0; i < a->n_terms; ++i) {
+        const Term *t = &k->terms[a->first + i];
+        sum = sum + t->weight * v[t->row];
+    }
+    return a->kind == AFFINE_POSITION ? a->offset + sum : sum;
+}
+
+/* direction · R_relᵀ (p_point - o_rel); direction · p_point relative to ground */
+static double position_output(const Kernel *k, const Position *o)
+{
+    const Pose *E = &k->poses[o->element];
+    double p[3];
+    mat_vec(E->R, o->point, p);
+    for (int i = 0; i < 3; ++i)
+        p[i] += E->p[i];
+    if (o->relative >= 0) {
+        const Pose *rel = &k->poses[o->relative];
+        for (int i = 0; i < 3; ++i)
+            p[i] -= rel->p[i];
+        mat_t_vec(rel->R, p, p);
+    }
+    return dot(o->direction, p);
+}
+
+/* Each element's inertial-minus-gravity wrench, summed over its subtree: F_e, and N_e about
+ * its origin (children come after their parents, so one backward pass accumulates them). */
+static void inverse_dynamics(Kernel *k)
+{
+    for (size_t e = 0; e < k->n_elements; ++e) {
+        const Element *el = &k->elements[e];
+        Pose *E = &k->poses[e];
+        double rc[3], acc[3], t[3], Ig[9], RI[9], Iw[3], Ia[3];
+        mat_vec(E->R, el->com, rc); /* c - p_e */
+        memcpy(acc, E->acc, sizeof acc);
+        cross(E->alpha, rc, t);
+        axpy(acc, 1.0, t);
+        cross(E->w, rc, t);
+        cross(E->w, t, t);
+        axpy(acc, 1.0, t);
+        for (int i = 0; i < 3; ++i)
+            E->F[i] = el->mass * (acc[i] - k->g[i]);
+        mat_mul(E->R, el->inertia, RI);
+        for (int i = 0; i < 3; ++i) /* I_g = R I Rᵀ */
+            for (int j = 0; j < 3; ++j)
+                Ig[3 * i + j] = RI[3 * i] * E->R[3 * j] + RI[3 * i + 1] * E->R[3 * j + 1] + RI[3 * i + 2] * E->R[3 * j + 2];
+        mat_vec(Ig, E->alpha, Ia);
+        mat_vec(Ig, E->w, Iw);
+        cross(E->w, Iw, t);
+        cross(rc, E->F, E->N);
+        for (int i = 0; i < 3; ++i)
+            E->N[i] += Ia[i] + t[i];
+    }
+    for (size_t e = k->n_elements; e-- > 0;) {
+        int parent = k->elements[e].parent;
+        if (parent < 0)
+            continue;
+        Pose *E = &k->poses[e], *P = &k->poses[parent];
+        double r[3] = {E->p[0] - P->p[0], E->p[1] - P->p[1], E->p[2] - P->p[2]}, t[3];
+        cross(r, E->F, t);
+        for (int i = 0; i < 3; ++i) {
+            P->F[i] += E->F[i];
+            P->N[i] += E->N[i] + t[i];
+        }
+    }
+}
+
+/* The generalised force on element `e`'s coordinate from the force elements and the applied inputs */
+static double applied_force(const Kernel *k, int row)
+{
+    const double *x = k->x;
+    double Q = 0.0;
+    for (size_t i = 0; i < k->n_forces; ++i) {
+        const Force *f = &k->forces[i];
+        if (f->row == row)
+            Q += force_moment(f, f->c0 + f->s1 * x[0] + f->s2 * x[1], f->s1 * x[2] + f->s2 * x[3]);
+    }
+    for (size_t i = 0; i < k->n_inputs; ++i)
+        if (k->inputs[i].row == row)
+            Q += k->inputs[i].applied * k->inputs[i].gain;
+    return Q;
+}
+
+/* Solve A x = b (6×6, row-major) by Gaussian elimination with partial pivoting; 0 when a
+ * pivot is below 1e-12 × the largest |A| entry (the path cannot carry every component). */
+static int solve6(double A[36], double b[6], double x[6])
+{
+    double largest = 0.0;
+    for (int i = 0; i < 36; ++i)
+        largest = fmax(largest, fabs(A[i]));
+    double tiny = 1e-12 * largest;
+    for (int c = 0; c < 6; ++c) {
+        int p = c;
+        for (int r = c + 1; r < 6; ++r)
+            if (fabs(A[6 * r + c]) > fabs(A[6 * p + c]))
+                p = r;
+        if (!(fabs(A[6 * p + c]) > tiny))
+            return 0;
+        if (p != c) {
+            for (int j = 0; j < 6; ++j) {
+                double t = A[6 * c + j]; A[6 * c + j] = A[6 * p + j]; A[6 * p + j] = t;
+            }
+            double t = b[c]; b[c] = b[p]; b[p] = t;
+        }
+        for (int r = c + 1; r < 6; ++r) {
+            double f = A[6 * r + c] / A[6 * c + c];
+            for (int j = c; j < 6; ++j)
+                A[6 * r + j] -= f * A[6 * c + j];
+            b[r] -= f * b[c];
+        }
+    }
+    for (int r = 5; r >= 0; --r) {
+        double s = b[r];
+        for (int j = r + 1; j < 6; ++j)
+            s -= A[6 * r + j] * x[j];
+        x[r] = s / A[6 * r + r];
+    }
+    return 1;
+}
+
+/* The weld's force and moment about frame_a's origin on body_a (ground): the six path
+ * joints' equations ID_k - Q_k = a_k·((P - p_k) × F + M) (rotation) or a_k·F (translation),
+ * at the state with θ'' under the applied loads. */
+static int compute_wrench(Kernel *k)
+{
+    double u1, u2, a1, a2;
+    reduced_loads(k, 1, &u1, &u2);
+    acceleration(k, k->x[0], k->x[1], k->x[2], k->x[3], u1, u2, &a1, &a2);
+    coordinates(k, a1, a2);
+    k->coords_ready = 1;
+    tree_pass(k, 1);
+    k->poses_ready = 1;
+    inverse_dynamics(k);
+    const Pose *body = &k->poses[k->wrench_element];
+    double P[3], A[36], rhs[6];
+    mat_vec(body->R, k->wrench_origin, P);
+    for (int i = 0; i < 3; ++i)
+        P[i] += body->p[i];
+    for (int r = 0; r < 6; ++r) {
+        int e = k->wrench_path[r];
+        const Element *el = &k->elements[e];
+        const Pose *E = &k->poses[e];
+        double *row = &A[6 * r], arm[3] = {P[0] - E->p[0], P[1] - E->p[1], P[2] - E->p[2]};
+        if (el->motion == MOTION_ROTATION) {
+            cross(E->axis, arm, row);
+            memcpy(row + 3, E->axis, 3 * sizeof *row);
+            rhs[r] = dot(E->axis, E->N) - applied_force(k, el->row);
+        } else {
+            memcpy(row, E->axis, 3 * sizeof *row);
+            row[3] = row[4] = row[5] = 0.0;
+            rhs[r] = dot(E->axis, E->F) - applied_force(k, el->row);
+        }
+    }
+    return solve6(A, rhs, k->wrench);
+}
+
+static const Slot *find_slot(const Kernel *k, unsigned vr)
+{
+    size_t lo = 0, hi = k->n_slots;
+    while (lo < hi) {
+        size_t mid = lo + (hi - lo) / 2;
+        if (k->slots[mid].vr == vr)
+            return &k->slots[mid];
+        if (k->slots[mid].vr < vr)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return NULL;
+}
+
+static int output_value(Kernel *k, const Slot *s, double *value)
+{
+    switch (s->kind) {
+    case SLOT_INPUT: *value = k->inputs[s->index].value; return 1;
+    case SLOT_AFFINE: ensure_coordinates(k); *value = affine_output(k, &k->affine[s->index]); return 1;
+    case SLOT_POSITION: ensure_poses(k); *value = position_output(k, &k->positions[s->index]); return 1;
+    default:
+        if (k->wrench_state == WRENCH_UNKNOWN)
+            k->wrench_state = compute_wrench(k) ? WRENCH_READY : WRENCH_SINGULAR;
+        *value = k->wrench[s->index];
+        return k->wrench_state == WRENCH_READY;
+    }
+}
+
+int kernel_get(Kernel *k, const unsigned *vr, size_t n, double *values)
+{
+    for (size_t i = 0; i < n; ++i) {
+        const Slot *s = find_slot(k, vr[i]);
+        if (!s || !output_value(k, s, &values[i]))
+            return 0;
+    }
+    return 1;
+}
+
+int kernel_set_inputs(Kernel *k, const unsigned *vr, size_t n, const double *values)
+{
+    for (size_t i = 0; i < n; ++i) { /* all or nothing: Python refuses each bad one with its message */
+        const Slot *s = find_slot(k, vr[i]);
+        if (!s || s->kind != SLOT_INPUT || !isfinite(values[i]))
+            return 0;
+    }
+    for (size_t i = 0; i < n; ++i)
+        k->inputs[find_slot(k, vr[i])->index].value = values[i];
+    return 1;
+}
+
+double kernel_time(const Kernel *k) { return k->time; }
+
+const double *kernel_sync(Kernel *k, size_t *size)
+{
+    double *s = k->sync;
+    s[0] = k->time;
+    memcpy(s + 1, k->x, sizeof k->x);
+    for (size_t i = 0; i < k->n_inputs; ++i) {
+        s[5 + 2 * i] = k->inputs[i].value;
+        s[6 + 2 * i] = k->inputs[i].applied;
+    }
+    *size = (5 + 2 * k->n_inputs) * sizeof *s;
+    return s;
+}
+
+/* -- parsing the KERNEL blob --------------------------------------------------------- */
+
+/* A cursor over the blob; the first failure is kept and every later read yields 0, so that a
+ * section reads straight through and is checked once. */
+typedef struct {
+    const double *v;
+    size_t n, at;
+    char *why;
+    size_t why_size;
+    int failed;
+} Reader;
+
+static void fail(Reader *r, const char *format, const char *what, double value)
+{
+    if (!r->failed)
+        snprintf(r->why, r->why_size, format, what, value, r->at);
+    r->failed = 1;
+}
+
+static double take(Reader *r, const char *what)
+{
+    if (r->failed)
+        return 0.0;
+    if (r->at >= r->n) {
+        fail(r, "%s: the blob ends early (%g values, at [%zu])", what, (double)r->n);
+        return 0.0;
+    }
+    return r->v[r->at++];
+}
+
+static void take_into(Reader *r, double *out, size_t n, const char *what)
+{
+    for (size_t i = 0; i < n; ++i)
+        out[i] = take(r, what);
+}
+
+/* An integer stored as a double, within [low, high] */
+static long take_index(Reader *r, double low, double high, const char *what)
+{
+    double v = take(r, what);
+    if (!r->failed && !(v >= low && v <= high && v == floor(v)))
+        fail(r, "%s = %g is not an allowed integer (at [%zu])", what, v);
+    return r->failed ? 0 : (long)v;
+}
+
+/* A record count: every record takes at least `record` values, so a count that cannot fit
+ * in what remains is refused before anything is allocated for it. */
+static size_t take_count(Reader *r, size_t record, const char *what)
+{
+    long n = take_index(r, 0, (double)(r->n - r->at), what);
+    if (!r->failed && (size_t)n * record > r->n - r->at)
+        fail(r, "%s: %g records do not fit in the blob (at [%zu])", what, (double)n);
+    return r->failed ? 0 : (size_t)n;
+}
+
+static void *allocate(Reader *r, size_t n, size_t size)
+{
+    void *p = calloc(n ? n : 1, size);
+    if (!p)
+        fail(r, "%s: out of memory (%g items, at [%zu])", "kernel", (double)n);
+    return p;
+}
+
+static void read_coords(Reader *r, Kernel *k)
+{
+    k->n_coords = take_count(r, 4, "COORDS count");
+    k->coords = allocate(r, k->n_coords, sizeof *k->coords);
+    for (size_t i = 0; !r->failed && i < k->n_coords; ++i) {
+        Coord *c = &k->coords[i];
+        c->c0 = take(r, "COORDS c0");
+        c->s1 = take(r, "COORDS s1");
+        c->s2 = take(r, "COORDS s2");
+        c->independent = (int)take_index(r, -1, 1, "COORDS independent");
+    }
+}
+
+static int take_row(Reader *r, const Kernel *k, int allow_none, const char *what)
+{
+    return (int)take_index(r, allow_none ? -1 : 0, (double)k->n_coords - 1, what);
+}
+
+static void read_forces(Reader *r, Kernel *k)
+{
+    k->n_forces = take_count(r, 11, "FORCES count");
+    k->forces = allocate(r, k->n_forces, sizeof *k->forces);
+    for (size_t i = 0; !r->failed && i < k->n_forces; ++i) {
+        Force *f = &k->forces[i];
+        f->kind = (int)take_index(r, FORCE_FRICTION, FORCE_PASSIVE, "FORCES kind");
+        f->row = take_row(r, k, 0, "FORCES coord row");
+        f->c0 = take(r, "FORCES c0");
+        f->s1 = take(r, "FORCES s1");
+        f->s2 = take(r, "FORCES s2");
+        take_into(r, f->p, 6, "FORCES parameters");
+        if (!r->failed && f->kind == FORCE_FRICTION && f->p[2] == 0.0) /* Python raises on qd / 0 */
+            fail(r, "%s: friction smoothing %g (at [%zu])", "FORCES", f->p[2]);
+    }
+}
+
+static unsigned take_vr(Reader *r, const char *what) { return (unsigned)take_index(r, 0, UINT_MAX, what); }
+
+static void read_inputs(Reader *r, Kernel *k)
+{
+    k->n_inputs = take_count(r, 7, "INPUTS count");
+    k->inputs = allocate(r, k->n_inputs, sizeof *k->inputs);
+    for (size_t i = 0; !r->failed && i < k->n_inputs; ++i) {
+        Input *in = &k->inputs[i];
+        in->vr = take_vr(r, "INPUTS vr");
+        in->value = take(r, "INPUTS value");
+        in->applied = take(r, "INPUTS applied");
+        in->gain = take(r, "INPUTS gain");
+        in->row = take_row(r, k, 1, "INPUTS coord row");
+        in->s1 = take(r, "INPUTS s1");
+        in->s2 = take(r, "INPUTS s2");
+    }
+}
+
+static void read_ranges(Reader *r, Kernel *k)
+{
+    k->n_ranges = take_count(r, 5, "RANGES count");
+    k->ranges = allocate(r, k->n_ranges, sizeof *k->ranges);
+    for (size_t i = 0; !r->failed && i < k->n_ranges; ++i)
+        take_into(r, &k->ranges[i].c0, 5, "RANGES record"); /* c0 s1 s2 low high, contiguous doubles */
+}
+
+static void read_affine(Reader *r, Kernel *k)
+{
+    k->n_affine = take_count(r, 4, "AFFINE count");
+    k->affine = allocate(r, k->n_affine, sizeof *k->affine);
+    /* terms: at most what remains / 2, counted exactly by a first pass would cost a second
+     * reader; the remaining length bounds them, allocated once */
+    k->terms = allocate(r, (r->n - r->at) / 2, sizeof *k->terms);
+    for (size_t i = 0; !r->failed && i < k->n_affine; ++i) {
+        Affine *a = &k->affine[i];
+        a->vr = take_vr(r, "AFFINE vr");
+        a->kind = (int)take_index(r, AFFINE_POSITION, AFFINE_RATE, "AFFINE kind");
+        a->offset = take(r, "AFFINE offset");
+        a->n_terms = take_count(r, 2, "AFFINE n_terms");
+        a->first = k->n_terms;
+        for (size_t t = 0; !r->failed && t < a->n_terms; ++t) {
+            k->terms[k->n_terms].row = take_row(r, k, 0, "AFFINE term row");
+            k->terms[k->n_terms++].weight = take(r, "AFFINE term weight");
+        }
+    }
+}
+
+static void read_tree(Reader *r, Kernel *k)
+{
+    k->n_elements = take_count(r, 28, "TREE count");
+    k->elements = allocate(r, k->n_elements, sizeof *k->elements);
+    k->poses = allocate(r, k->n_elements, sizeof *k->poses);
+    for (size_t e = 0; !r->failed && e < k->n_elements; ++e) {
+        Element *el = &k->elements[e];
+        el->parent = (int)take_index(r, -1, (double)e - 1, "TREE parent");
+        take_into(r, el->R_f, 9, "TREE R_f");
+        take_into(r, el->p_f, 3, "TREE p_f");
+        el->motion = (int)take_index(r, MOTION_FIXED, MOTION_TRANSLATION, "TREE motion");
+        take_into(r, el->u, 3, "TREE axis");
+        el->row = take_row(r, k, 1, "TREE coord row");
+        if (!r->failed && (el->row < 0) != (el->motion == MOTION_FIXED))
+            fail(r, "%s: coord row %g must be -1 exactly for a fixed element (at [%zu])", "TREE", el->row);
+        el->mass = take(r, "TREE mass");
+        take_into(r, el->com, 3, "TREE com");
+        double I[6];
+        take_into(r, I, 6, "TREE inertia");
+        double full[9] = {I[0], I[3], I[4], I[3], I[1], I[5], I[4], I[5], I[2]};
+        memcpy(el->inertia, full, sizeof full);
+    }
+}
+
+static int take_element(Reader *r, const Kernel *k, int allow_ground, const char *what)
+{
+    return (int)take_index(r, allow_ground ? -1 : 0, (double)k->n_elements - 1, what);
+}
+
+static void read_positions(Reader *r, Kernel *k)
+{
+    k->n_positions = take_count(r, 9, "POSITIONS count");
+    k->positions = allocate(r, k->n_positions, sizeof *k->positions);
+    for (size_t i = 0; !r->failed && i < k->n_positions; ++i) {
+        Position *o = &k->positions[i];
+        o->vr = take_vr(r, "POSITIONS vr");
+        o->element = take_element(r, k, 0, "POSITIONS element");
+        take_into(r, o->point, 3, "POSITIONS point");
+        take_into(r, o->direction, 3, "POSITIONS direction");
+        o->relative = take_element(r, k, 1, "POSITIONS relative element");
+    }
+}
+
+/* the wrench section; its output vrs (-1: not an output) into `vrs` */
+static void read_wrench(Reader *r, Kernel *k, long vrs[6])
+{
+    k->has_wrench = (int)take_index(r, 0, 1, "WRENCH present");
+    for (int i = 0; i < 6; ++i)
+        vrs[i] = -1;
+    if (r->failed || !k->has_wrench)
+        return;
+    k->wrench_element = take_element(r, k, 0, "WRENCH element");
+    take_into(r, k->wrench_origin, 3, "WRENCH frame_a origin");
+    for (int i = 0; i < 6; ++i)
+        vrs[i] = take_index(r, -1, UINT_MAX, "WRENCH vr");
+    for (int i = 0; i < 6; ++i) {
+        k->wrench_path[i] = take_element(r, k, 0, "WRENCH path element");
+        if (!r->failed && k->elements[k->wrench_path[i]].motion == MOTION_FIXED)
+            fail(r, "%s: path element %g does not move (at [%zu])", "WRENCH", k->wrench_path[i]);
+    }
+}
+
+static int compare_slots(const void *a, const void *b)
+{
+    unsigned x = ((const Slot *)a)->vr, y = ((const Slot *)b)->vr;
+    return (x > y) - (x < y);
+}
+
+/* The sorted vr -> value table of every input and output; a vr given twice is refused. */
+static void index_slots(Reader *r, Kernel *k, const long wrench_vrs[6])
+{
+    k->slots = allocate(r, k->n_inputs + k->n_affine + k->n_positions + 6, sizeof *k->slots);
+    if (r->failed)
+        return;
+    for (size_t i = 0; i < k->n_inputs; ++i)
+        k->slots[k->n_slots++] = (Slot){k->inputs[i].vr, SLOT_INPUT, i};
+    for (size_t i = 0; i < k->n_affine; ++i)
+        k->slots[k->n_slots++] = (Slot){k->affine[i].vr, SLOT_AFFINE, i};
+    for (size_t i = 0; i < k->n_positions; ++i)
+        k->slots[k->n_slots++] = (Slot){k->positions[i].vr, SLOT_POSITION, i};
+    for (size_t i = 0; i < 6; ++i)
+        if (wrench_vrs[i] >= 0)
+            k->slots[k->n_slots++] = (Slot){(unsigned)wrench_vrs[i], SLOT_WRENCH, i};
+    qsort(k->slots, k->n_slots, sizeof *k->slots, compare_slots);
+    for (size_t i = 1; i < k->n_slots; ++i)
+        if (k->slots[i].vr == k->slots[i - 1].vr)
+            fail(r, "%s: value reference %g is given twice (at [%zu])", "kernel", k->slots[i].vr);
+}
+
+static void read_head(Reader *r, Kernel *k)
+{
+    double version = take(r, "version");
+    if (!r->failed && version != 1.0)
+        fail(r, "%s %g is not 1 (at [%zu])", "version", version);
+    k->time = take(r, "time");
+    take_into(r, k->x, 4, "state");
+    k->max_step = take(r, "max_step");
+    if (!r->failed && !(k->max_step > 0))
+        fail(r, "%s = %g must be positive (at [%zu])", "max_step", k->max_step);
+    take_into(r, k->sigma, 2, "sigma");
+    take_into(r, k->mass, 9, "mass");
+    take_into(r, k->gravity, 14, "gravity coefficients");
+    take_into(r, k->g, 3, "gravity vector");
+}
+
+Kernel *kernel_load(const void *blob, size_t size, char *why, size_t why_size)
+{
+    Reader r = {blob, size / sizeof(double), 0, why, why_size, 0};
+    if (size % sizeof(double)) {
+        snprintf(why, why_size, "%zu bytes is not a whole number of float64 values", size);
+        return NULL;
+    }
+    for (size_t i = 0; i < r.n; ++i)
+        if (!isfinite(r.v[i])) {
+            snprintf(why, why_size, "value [%zu] is not finite", i);
+            return NULL;
+        }
+    Kernel *k = calloc(1, sizeof *k);
+    if (!k) {
+        snprintf(why, why_size, "out of memory");
+        return NULL;
+    }
+    long wrench_vrs[6];
+    read_head(&r, k);
+    read_coords(&r, k);
+    read_forces(&r, k);
+    read_inputs(&r, k);
+    read_ranges(&r, k);
+    read_affine(&r, k);
+    read_tree(&r, k);
+    read_positions(&r, k);
+    read_wrench(&r, k, wrench_vrs);
+    if (!r.failed && r.at != r.n)
+        fail(&r, "%s: %g values after the last section (at [%zu])", "blob", (double)(r.n - r.at));
+    index_slots(&r, k, wrench_vrs);
+    k->q = allocate(&r, 3 * k->n_coords, sizeof *k->q);
+    k->sync = allocate(&r, 5 + 2 * k->n_inputs, sizeof *k->sync);
+    if (r.failed) {
+        kernel_free(k);
+        return NULL;
+    }
+    k->qd = k->q + k->n_coords;
+    k->qdd = k->qd + k->n_coords;
+    return k;
+}
+
+void kernel_free(Kernel *k)
+{
+    if (!k)
+        return;
+    free(k->coords);
+    free(k->forces);
+    free(k->inputs);
+    free(k->ranges);
+    free(k->affine);
+    free(k->terms);
+    free(k->elements);
+    free(k->poses);
+    free(k->positions);
+    free(k->slots);
+    free(k->q);
+    free(k->sync);
+    free(k);
+}
