@@ -4,7 +4,10 @@
 :func:`couple` places the robot so that its shoulder and elbow axes line up
 with the arm's in the neutral pose, welds the arm's hand (its ``grip`` frame)
 to the robot's hand rest, locks the arm's shoulder elevation, and reports the
-remaining misalignment.
+remaining misalignment. A misalignment beyond :data:`OFFSET_TOLERANCE` or
+:data:`ANGLE_TOLERANCE` (:meth:`CouplingReport.misfit`) is reported, not refused:
+the model stays sound (the weld closes the loop and the DOF audit holds), but the robot
+does not fit the arm, and the weld moves the arm's joints against the robot's.
 """
 
 from __future__ import annotations
@@ -23,6 +26,11 @@ from .joints import TRANSLATION, Joint
 from .kinematics import Pose, body_poses
 
 ROBOT, ARM = "robot", "arm"
+# Beyond these the robot does not fit the arm. A robot fitted to its subject couples to
+# within 1e-12 m; setting a Kinarm up on a person aligns its joints with theirs to a few
+# millimetres, so 1 mm and 1 degree flag a robot set up for someone else, not rounding.
+OFFSET_TOLERANCE = 1e-3               # m: axes apart, hand rest to the hand's grip
+ANGLE_TOLERANCE = math.radians(1.0)   # rad: between axes
 
 
 def prefixed(desc: ModelDescription, prefix: str) -> ModelDescription:
@@ -71,11 +79,37 @@ class CouplingReport:
                 f"elbow axes: {self.elbow_offset * 1e3:.3f} mm apart, {math.degrees(self.elbow_angle):.3f} deg",
                 f"hand rest to hand grip: {self.hand_rest_offset * 1e3:.3f} mm"]
 
+    def misfit(self) -> str:
+        """What lies beyond the tolerances (:data:`OFFSET_TOLERANCE`, :data:`ANGLE_TOLERANCE`) and
+        what it does, e.g. ``elbow axes 15.5 mm apart: the weld strains the arm``; "" when the
+        robot fits the arm."""
+        axes = []
+        for joint, offset, angle in (("shoulder", self.shoulder_offset, self.shoulder_angle),
+                                     ("elbow", self.elbow_offset, self.elbow_angle)):
+            if offset > OFFSET_TOLERANCE:
+                axes.append(f"{joint} axes {offset * 1e3:.1f} mm apart")
+            if angle > ANGLE_TOLERANCE:
+                axes.append(f"{joint} axes {math.degrees(angle):.1f} deg apart")
+        rest = [f"hand rest {self.hand_rest_offset * 1e3:.1f} mm from the hand's grip"
+                ] if self.hand_rest_offset > OFFSET_TOLERANCE else []
+        if not axes and not rest:
+            return ""
+        # joints apart turn about different axes, so the weld bends the arm's joints against the
+        # robot's; a hand rest off the grip alone is a rigid offset that the weld carries
+        effect = "the weld strains the arm" if axes else "the weld holds the hand off the hand rest"
+        return f"{', '.join(axes + rest)}: {effect}"
+
     def to_dict(self) -> dict:
         """JSON form (for a description's metadata)."""
         return {"shoulder_offset_m": self.shoulder_offset, "shoulder_angle_rad": self.shoulder_angle,
                 "elbow_offset_m": self.elbow_offset, "elbow_angle_rad": self.elbow_angle,
                 "hand_rest_offset_m": self.hand_rest_offset, "placement": list(self.placement)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> CouplingReport:
+        """The report of :meth:`to_dict`'s form (other keys of a description's coupling metadata ignored)."""
+        return cls(d["shoulder_offset_m"], d["shoulder_angle_rad"], d["elbow_offset_m"], d["elbow_angle_rad"],
+                   d["hand_rest_offset_m"], tuple(d["placement"]))
 
 
 def _axis(desc: ModelDescription, poses: dict[str, Pose], joint: str) -> tuple[np.ndarray, np.ndarray]:

@@ -35,20 +35,26 @@ def coupled(robot: str, side: str = "right", parameters: str | Path | dict | Non
     subject's upper-arm and hand-rest lengths, as a Kinarm calibration would, when `fit`
     is true — by default unless `parameters` change those lengths (:func:`robot_parameters`):
     lengths given are used as they are, and the coupling reports any misalignment of the
-    axes they leave.
+    axes they leave; the lengths that differ from the fit's are recorded in the coupling
+    metadata under ``unfitted`` (``{name: {"given": m, "subject": m}}``).
     """
     module = ROBOTS[robot]
     arm = mobl_arms.build(subject, passive_moments)
     lengths = arm.metadata["subject"]["lengths"]
     parameters, fits = robot_parameters(robot, parameters)
     fit = fits if fit is None else fit
+    fitted = module.fit(parameters, lengths["upper_arm"], lengths["forearm"] + lengths["hand"])
+    unfitted = {} if fit else {k: {"given": parameters[k], "subject": fitted[k]} for k in module.FITTED
+                               if parameters[k] != fitted[k]}
     if fit:
-        parameters = P.ParameterSet(module.fit(parameters, lengths["upper_arm"], lengths["forearm"] + lengths["hand"]),
-                                    f"{parameters.source} fitted to the subject")
+        parameters = P.ParameterSet(fitted, f"{parameters.source} fitted to the subject")
     robot_desc = module.build(parameters)
     if side != robot_desc.side:
         robot_desc, arm = mirror(robot_desc), mirror(arm)
-    return couple(robot_desc, arm)[0]
+    desc = couple(robot_desc, arm)[0]
+    if not unfitted:
+        return desc
+    return replace(desc, metadata={**desc.metadata, "coupling": {**desc.metadata["coupling"], "unfitted": unfitted}})
 
 
 def robot_parameters(robot: str, parameters: str | Path | dict | None) -> tuple[P.ParameterSet, bool]:

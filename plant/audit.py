@@ -2,7 +2,10 @@
 
 The numerical DOF is n − rank(C_q) of the assembled Exudyn system (locked
 coordinates included as constraint rows); redundant constraints are rows − rank.
-The rank uses singular values above 1e-9 of the largest.
+The rank uses singular values above 1e-9 of the largest. A robot coupled to an arm it
+does not fit (axes or hand rest beyond the coupling's tolerances,
+:meth:`armrobot.models.combine.CouplingReport.misfit`) still audits consistent —
+its DOF are right — but the verdict says how far off it is and which lengths to fit.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from armrobot.errors import AssemblyError
+from armrobot.models.combine import CouplingReport
 from armrobot.models.description import ModelDescription
 from armrobot.models.rules import GrublerCount, grubler, rule_violations
 
@@ -42,6 +46,18 @@ class DofAudit:
         return (self.numerical_dof is not None and self.redundant == 0 and not self.violations
                 and self.description.intended_dof == self.grubler.dof == self.numerical_dof)
 
+    @property
+    def misfit(self) -> str:
+        """How a coupled robot misses the arm beyond the coupling's tolerances ("": it fits, or no arm)."""
+        coupling = self.description.metadata.get("coupling")
+        return CouplingReport.from_dict(coupling).misfit() if coupling else ""
+
+    def verdict(self) -> str:
+        """The audit's last line: consistent or not, and how a misfit robot misses the arm."""
+        if not self.consistent:
+            return "audit: INCONSISTENT"
+        return "audit: consistent" + (f", but {self.misfit}" if self.misfit else "")
+
     def lines(self) -> list[str]:
         """The printed report."""
         d = self.description
@@ -64,6 +80,11 @@ class DofAudit:
                        f"{np.degrees(coupling['shoulder_angle_rad']):.3f} deg apart, elbow axes "
                        f"{coupling['elbow_offset_m'] * 1e3:.3f} mm / {np.degrees(coupling['elbow_angle_rad']):.3f} deg, "
                        f"hand rest to grip {coupling['hand_rest_offset_m'] * 1e3:.3f} mm")
+            unfitted = coupling.get("unfitted", {})
+            if unfitted:
+                given = ", ".join(f"{k} = {v['given']:.4g} m (the subject's {v['subject']:.4g} m)" for k, v in unfitted.items())
+                out.append(f"  robot not fitted to the subject: {given}; set the subject's values, or leave the "
+                           "fitted lengths out of the parameter set to have them fitted")
         if self.assembly is not None:
             out.append(self.assembly.summary())
         if self.assembly_error:
@@ -72,7 +93,7 @@ class DofAudit:
         out.append(f"redundant constraints: {self.redundant if self.redundant is not None else 'n/a'}")
         out.append(f"rule violations: {len(self.violations)}")
         out += [f"  {v}" for v in self.violations]
-        out.append("audit: " + ("consistent" if self.consistent else "INCONSISTENT"))
+        out.append(self.verdict())
         return out
 
 

@@ -76,6 +76,60 @@ def test_a_robot_that_does_not_fit_the_subject_reports_the_misalignment():
     assert coupling["elbow_offset_m"] == pytest.approx(0.35 - 0.2945, abs=5e-4)
 
 
+def _subject_lengths(name: str) -> tuple[float, float]:
+    """The default subject's shoulder-elbow and elbow-grip lengths (m), as the arm's builder scales them."""
+    lengths = model(name).metadata["arm"]["subject"]["lengths"]
+    return lengths["upper_arm"], lengths["forearm"] + lengths["hand"]
+
+
+@pytest.mark.parametrize("name, upper, rest", [("kinarm-exo-4link+arm", "L1", "L2"),
+                                               ("kinarm-exo+arm", "upper_arm_length", "forearm_length")])
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_a_robot_set_up_for_another_arm_audits_consistent_but_says_how_far_off(name, upper, rest, side):
+    u, r = _subject_lengths(name)
+    given = {upper: u + 0.0155, rest: r - 0.03}
+    result = audit(model(name, side, parameters=given))
+    # neutral pose: upper arms in line, elbows at 90 deg, so the hand rest misses the grip by the hypotenuse
+    assert result.consistent
+    assert result.verdict() == (f"audit: consistent, but elbow axes 15.5 mm apart, hand rest "
+                                f"{np.hypot(15.5, 30.0):.1f} mm from the hand's grip: the weld strains the arm")
+    assert result.lines()[-1] == result.verdict()
+    unfitted = result.description.metadata["coupling"]["unfitted"]
+    assert unfitted == {upper: {"given": u + 0.0155, "subject": pytest.approx(u)},
+                        rest: {"given": r - 0.03, "subject": pytest.approx(r)}}
+
+
+@pytest.mark.parametrize("offset, verdict", [(0.0009, "audit: consistent"),
+                                             (0.0011, "audit: consistent, but elbow axes 1.1 mm apart, hand rest "
+                                                      "1.1 mm from the hand's grip: the weld strains the arm")])
+def test_the_misfit_tolerance_is_a_millimetre(offset, verdict):
+    u, r = _subject_lengths("kinarm-exo-4link+arm")
+    assert audit(model("kinarm-exo-4link+arm", parameters={"L1": u + offset, "L2": r})).verdict() == verdict
+
+
+def test_a_hand_rest_off_the_grip_alone_does_not_strain_the_arm():
+    u, r = _subject_lengths("kinarm-exo-4link+arm")
+    assert audit(model("kinarm-exo-4link+arm", parameters={"L1": u, "L2": r + 0.02})).verdict() == (
+        "audit: consistent, but hand rest 20.0 mm from the hand's grip: the weld holds the hand off the hand rest")
+
+
+def test_a_fitted_robot_has_a_plain_verdict():
+    result = audit(model("kinarm-exo-4link+arm", parameters={"MOTOR1_I": 0.002}))  # no fitted length changed
+    assert result.verdict() == "audit: consistent" and "unfitted" not in result.description.metadata["coupling"]
+
+
+def test_dof_names_the_length_a_partial_params_file_left_unfitted(tmp_path, capsys):
+    from armrobot.cli import main
+
+    u, r = _subject_lengths("kinarm-exo-4link+arm")
+    path = tmp_path / "mine.json"
+    path.write_text('{"L2": 0.30}')  # L2 only: L1 keeps its bundled 0.29 m instead of the subject's
+    assert main(["dof", "kinarm-exo-4link+arm", "--params", str(path)]) == 0  # the DOF are right
+    out = capsys.readouterr().out
+    assert f"L1 = 0.29 m (the subject's {u:.4g} m), L2 = 0.3 m (the subject's {r:.4g} m)" in out
+    assert f"audit: consistent, but elbow axes {(u - 0.29) * 1e3:.1f} mm apart, hand rest " in out
+
+
 def test_assembly_that_cannot_succeed_says_why():
     from armrobot.errors import AssemblyError
 
