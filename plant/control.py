@@ -71,8 +71,10 @@ class _Names:
         qs, vs = np.asarray(q, dtype=float).tolist(), np.asarray(v, dtype=float).tolist()
         out: dict[str, float] = {}
         for phi, w_name, offset, terms in self.angles:
-            out[phi] = float(offset + sum(w * qs[i] for i, w in terms))
-            out[w_name] = float(sum(w * vs[i] for i, w in terms))
+            angle, rate = offset, 0.0  # summed in this order (the FMU binary's kernel sums alike)
+            for i, w in terms:
+                angle, rate = angle + w * qs[i], rate + w * vs[i]
+            out[phi], out[w_name] = float(angle), float(rate)
         for phi, w_name, i in self.coordinates:
             out[phi], out[w_name] = float(qs[i]), float(vs[i])
         return out

@@ -135,7 +135,9 @@ class ReducedEquations:
         coordinates are θ itself, bit for bit (a state round trip is exact)."""
         offset, ST, independent = self._map
         theta = np.asarray(theta, dtype=float)
-        q = offset + theta @ ST
+        # elementwise, not a matrix product: BLAS may fuse multiply-adds, and the FMU binary's
+        # native kernel evaluates the same map as (offset + s1 θ1) + s2 θ2, bit for bit
+        q = offset + theta[..., :1] * ST[0] + theta[..., 1:] * ST[1]
         q[..., independent] = theta
         return q
 
@@ -143,7 +145,7 @@ class ReducedEquations:
         """Full coordinate rates at θ' (rad/s); (2,) or (samples, 2); θ' itself in the independent ones."""
         _, ST, independent = self._map
         w = np.asarray(w, dtype=float)
-        v = w @ ST
+        v = w[..., :1] * ST[0] + w[..., 1:] * ST[1]  # elementwise, as coordinates_at
         v[..., independent] = w
         return v
 

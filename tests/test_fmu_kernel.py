@@ -1,0 +1,146 @@
+"""The reduced plant's native kernel in the FMU binary (fmu/native/kernel.c), against the same
+FMU run entirely in Python (ARMROBOT_FMU_KERNEL=0): the motion bit for bit, every output
+(the hand position from the tree's kinematics, the weld wrench from the arm's inverse
+dynamics against the DAE's exact multipliers), FMU states, retuned friction, and the errors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+
+from armrobot.fmu.builder import build_fmu
+
+from .test_fmu import Instance
+
+H = 1e-3
+CASES = {  # id: (model, arm, FMI version, side)
+    "4link-left": ("kinarm-exo-4link", "none", 2, "left"),
+    "12link+passive-arm-fmi3": ("kinarm-exo", "passive", 3, "right"),
+    "4link+active-arm": ("kinarm-exo-4link", "active", 2, "right"),
+}
+
+
+@pytest.fixture(scope="module", params=list(CASES))
+def case(request, tmp_path_factory):
+    model, arm, fmi, side = CASES[request.param]
+    path = build_fmu(model, tmp_path_factory.mktemp("kernel") / f"{request.param}.fmu", arm=arm, fmi=fmi, side=side)
+    return path, side
+
+
+def _start(path, side: str) -> Instance:
+    return Instance(path, parameters={"robot.shoulder.phi_start": 0.3, "robot.elbow.phi_start": 1.4,
+                                      "robot.shoulder.w_start": 0.5, "robot.friction.enabled": True})
+
+
+def _outputs(f: Instance) -> list[str]:
+    return [v.name for v in f.md.modelVariables if v.causality == "output"]
+
+
+def _inputs(f: Instance, k: int) -> None:
+    """Torques that change every step (N·m), the arm's too when it has inputs."""
+    for n, name in enumerate(v.name for v in f.md.modelVariables if v.causality == "input"):
+        f.set(name, 0.4 * math.sin(7.0 * k * H + n) * (0.25 if name.startswith("arm.") else 1.0))
+
+
+def _run(f: Instance, steps: int, start: int = 0) -> np.ndarray:
+    """All outputs after each 1 ms step; friction retuned at step 40."""
+    names, rows = _outputs(f), []
+    for k in range(start, start + steps):
+        if k == 40:
+            f.set("robot.motor1.friction.viscous", 0.2)
+        _inputs(f, k)
+        f.fmu.doStep(k * H, H)
+        rows.append(f.get(*names))
+    return np.array(rows)
+
+
+def _both(path, side, monkeypatch, steps: int) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    out = []
+    for flag in ("1", "0"):
+        monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
+        f = _start(path, side)
+        out.append(_run(f, steps))
+        names = _outputs(f)
+        f.fmu.terminate()
+        f.fmu.freeInstance()
+    return out[0], out[1], names
+
+
+def test_the_kernel_steps_bit_for_bit_as_python_and_agrees_on_every_output(case, monkeypatch, capfd):
+    path, side = case
+    native, python, names = _both(path, side, monkeypatch, 120)
+    log = capfd.readouterr().out
+    assert "native kernel on" in log and "refused" not in log
+    motors = [names.index(f"robot.motor{m}.{x}") for m in (1, 2) for x in ("phi", "w")]
+    assert np.array_equal(native[:, motors], python[:, motors])  # the same RK4, operation for operation
+    for j, name in enumerate(names):
+        scale = max(1.0, float(np.abs(python[:, j]).max()))
+        tolerance = 1e-9 if name.startswith("interaction.") else 1e-12
+        assert np.abs(native[:, j] - python[:, j]).max() <= tolerance * scale, name
+    assert np.ptp(python[:, motors[0]]) > 1e-3  # it moved
+
+
+def test_kernel_off_by_environment_says_nothing_of_a_kernel(case, monkeypatch, capfd):
+    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "0")
+    f = _start(*case)
+    _run(f, 3)
+    f.fmu.freeInstance()
+    assert "native kernel" not in capfd.readouterr().out
+
+
+def test_fmu_state_rolls_back_exactly_with_the_kernel(case, monkeypatch):
+    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "1")
+    f = _start(*case)
+    _run(f, 30)
+    state = f.fmu.getFMUState()
+    first = _run(f, 20, start=30)
+    f.fmu.setFMUState(state)
+    again = _run(f, 20, start=30)
+    assert np.array_equal(first, again)
+    if not f.fmi3:  # serialised, into a fresh instance
+        data = f.fmu.serializeFMUstate(state)
+        g = _start(*case)
+        g.fmu.setFMUState(g.fmu.deSerializeFMUstate(data))
+        assert np.array_equal(_run(g, 20, start=30), first)
+        g.fmu.freeInstance()
+    f.fmu.freeFMUState(state)
+    f.fmu.reset()  # and back to instantiation: the kernel goes and comes back with initialisation
+    f.fmu.setupExperiment(startTime=0.0) if not f.fmi3 else None
+    f.fmu.enterInitializationMode()
+    f.fmu.exitInitializationMode()
+    assert np.isfinite(_run(f, 5)).all()
+    f.fmu.freeInstance()
+
+
+def _drive_out_of_range(f: Instance) -> tuple[int, float]:
+    """Full motor torques until a step is refused; (steps taken, time before the refused step)."""
+    for k in range(3000):
+        f.set("robot.motor1.tau", 0.0)
+        f.set("robot.motor2.tau", 30.0)
+        try:
+            f.fmu.doStep(k * H, H)
+        except FMICallException:
+            return k, f.get("robot.motor1.phi")[0]
+    raise AssertionError("the elbow never left its range")
+
+
+def test_refusals_are_python_errors_with_the_state_kept(case, monkeypatch, capfd):
+    runs = []
+    for flag in ("1", "0"):
+        monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
+        f = _start(*case)
+        with pytest.raises(FMICallException):
+            f.set("robot.motor1.tau", float("nan"))
+        steps, phi = _drive_out_of_range(f)
+        with pytest.raises(FMICallException):  # a doStep from the wrong time
+            f.fmu.doStep(0.5 * H, H)
+        f.set("robot.motor2.tau", -30.0)
+        f.fmu.doStep(steps * H, 1e-5)  # still usable after the refusal, from where it was (braking)
+        runs.append((steps, phi, f.get("robot.motor1.phi")[0]))
+        f.fmu.freeInstance()
+        log = capfd.readouterr().out
+        assert "is not a finite number" in log and "outside its range" in log and "doStep from t =" in log
+    assert runs[0] == runs[1]
