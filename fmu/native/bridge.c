@@ -26,6 +26,7 @@ struct Bridge {
     int has_kernel; /* the slave has a kernel() method (an older slave has none) */
     Kernel *kernel; /* the native kernel, NULL when inactive: every call goes to Python */
     int dirty;      /* the kernel's state changed since it was loaded: Python must be synced */
+    char refused[512]; /* why the last blob was refused: the same reason is logged once, not per call */
 };
 
 typedef struct {
@@ -260,12 +261,13 @@ static void load_kernel(Bridge *b)
     size_t size;
     int s = call_slave_with(b, "kernel", &blob, &size, "");
     if (s <= STATUS_WARNING && size > 0) {
-        char why[512], message[600];
+        char why[sizeof b->refused], message[sizeof b->refused + 64];
         b->kernel = kernel_load(blob, size, why, sizeof why);
-        if (!b->kernel) {
+        if (!b->kernel && strcmp(why, b->refused) != 0) {
             snprintf(message, sizeof message, "armrobot FMU: native kernel refused: %s", why);
             bridge_log(b, STATUS_ERROR, message);
         }
+        snprintf(b->refused, sizeof b->refused, "%s", b->kernel ? "" : why);
     }
     free(blob);
 }

@@ -337,16 +337,16 @@ static void ensure_poses(Kernel *k)
 
 /* -- outputs ------------------------------------------------------------------------- */
 
-/* as plant.control's variables(): offset + sum(weight * q_row), the sum from 0 in order */
+/* as plant.control's variables(): y = offset (0 for a rate), then y + weight * q_row in order */
 static double affine_output(const Kernel *k, const Affine *a)
 {
     const double *v = a->kind == AFFINE_POSITION ? k->q : k->qd;
-    double sum = 0.0;
+    double y = a->kind == AFFINE_POSITION ? a->offset : 0.0;
     for (size_t i = 0; i < a->n_terms; ++i) {
         const Term *t = &k->terms[a->first + i];
-        sum = sum + t->weight * v[t->row];
+        y = y + t->weight * v[t->row];
     }
-    return a->kind == AFFINE_POSITION ? a->offset + sum : sum;
+    return y;
 }
 
 /* direction · R_relᵀ (p_point - o_rel); direction · p_point relative to ground */
@@ -408,7 +408,7 @@ static void inverse_dynamics(Kernel *k)
     }
 }
 
-/* The generalised force on element `e`'s coordinate from the force elements and the applied inputs */
+/* Q of COORDS row `row`: the force elements and the applied inputs acting on that coordinate */
 static double applied_force(const Kernel *k, int row)
 {
     const double *x = k->x;
@@ -691,8 +691,8 @@ static void read_affine(Reader *r, Kernel *k)
 {
     k->n_affine = take_count(r, 4, "AFFINE count");
     k->affine = allocate(r, k->n_affine, sizeof *k->affine);
-    /* terms: at most what remains / 2, counted exactly by a first pass would cost a second
-     * reader; the remaining length bounds them, allocated once */
+    /* every term takes two values: what remains of the blob bounds their number, so one
+     * allocation holds them all without a counting pass */
     k->terms = allocate(r, (r->n - r->at) / 2, sizeof *k->terms);
     for (size_t i = 0; !r->failed && i < k->n_affine; ++i) {
         Affine *a = &k->affine[i];
