@@ -387,12 +387,46 @@ static int kernel_kind(const Bridge *b, const char *kind, size_t n, size_t size)
     return b->kernel && strcmp(kind, "float64") == 0 && size == n * sizeof(double);
 }
 
+static int forward_get(Bridge *b, const char *kind, const unsigned *vr, size_t n, void *values, size_t size);
+
+/* A float64 get the kernel answers in part (outputs, inputs) and Python the rest (parameters,
+ * time, an output the kernel cannot give): every output has the same value whatever is read
+ * with it, and an importer that reads every real each step (libcosim) keeps the kernel's
+ * speed. The state does not change in between: a get moves nothing. */
+static int kernel_get_split(Bridge *b, const unsigned *vr, size_t n, double *values)
+{
+    unsigned *rest = malloc(n * sizeof *rest);
+    size_t *where = malloc(n * sizeof *where), m = 0;
+    double *got = malloc(n * sizeof *got);
+    int s = STATUS_ERROR;
+    if (rest && where && got) {
+        for (size_t i = 0; i < n; ++i)
+            if (!kernel_get(b->kernel, &vr[i], 1, &values[i])) {
+                rest[m] = vr[i];
+                where[m++] = i;
+            }
+        s = m ? forward_get(b, "float64", rest, m, got, m * sizeof *got) : STATUS_OK;
+        for (size_t j = 0; m && s <= STATUS_WARNING && j < m; ++j)
+            values[where[j]] = got[j];
+    }
+    free(rest);
+    free(where);
+    free(got);
+    return s;
+}
+
 int bridge_get_values(Bridge *b, const char *kind, const unsigned *vr, size_t n, void *values, size_t size)
 {
     if (n == 0)
         return STATUS_OK;
-    if (kernel_kind(b, kind, n, size) && kernel_get(b->kernel, vr, n, values))
-        return STATUS_OK;
+    if (kernel_kind(b, kind, n, size))
+        return kernel_get_split(b, vr, n, values);
+    return forward_get(b, kind, vr, n, values, size);
+}
+
+/* a get answered by the slave */
+static int forward_get(Bridge *b, const char *kind, const unsigned *vr, size_t n, void *values, size_t size)
+{
     void *out;
     size_t got;
     int s = bridge_call(b, "get", &out, &got, "sb", kind, (const char *)vr, n * sizeof *vr);

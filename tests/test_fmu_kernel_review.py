@@ -1,0 +1,234 @@
+"""Adversarial review of the reduced plant's native kernel (fmu/native/kernel.c, the bridge's
+protocol): what importers do that tests/test_fmu_kernel.py does not, each checked against the
+same FMU run entirely in Python (ARMROBOT_FMU_KERNEL=0) or against itself read another way."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+
+from armrobot.fmu.builder import build_fmu
+
+from .test_fmu import Instance, _unpacked
+
+H = 1e-3
+START = {"robot.shoulder.phi_start": 0.3, "robot.elbow.phi_start": 1.4, "robot.shoulder.w_start": 0.5,
+         "robot.friction.enabled": True}
+BUILDS = {  # id: (model, arm, FMI version, side)
+    "4link": ("kinarm-exo-4link", "none", 2, "right"),
+    "4link+arm-left-fmi3": ("kinarm-exo-4link", "passive", 3, "left"),
+    "12link+active-arm": ("kinarm-exo", "active", 2, "right"),
+}
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("review")
+    return {key: build_fmu(model, folder / f"{key}.fmu", arm=arm, fmi=fmi, side=side)
+            for key, (model, arm, fmi, side) in BUILDS.items()}
+
+
+def _names(f: Instance, causality: str) -> list[str]:
+    return [v.name for v in f.md.modelVariables if v.causality == causality]
+
+
+def _drive(f: Instance, k: int) -> None:
+    """Torques that change every step (N·m)."""
+    for n, name in enumerate(_names(f, "input")):
+        f.set(name, 0.4 * math.sin(7.0 * k * H + n) * (0.25 if name.startswith("arm.") else 1.0))
+
+
+def _reals(f: Instance, vrs: list[int]) -> np.ndarray:
+    return np.array((f.fmu.getFloat64 if f.fmi3 else f.fmu.getReal)(vrs))
+
+
+def test_a_get_mixing_outputs_with_parameters_and_time_answers_the_outputs_as_alone(fmus, monkeypatch):
+    """libcosim reads every real variable (and the time, FMI 3) each step: the outputs in such a
+    read were all Python's, a few 1e-12 N (wrench) and, right after initialisation, up to 1e-10
+    rad (arm coordinates, assembled q instead of the map of θ) off the same outputs read alone."""
+    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "1")
+    for key in ("4link+arm-left-fmi3", "12link+active-arm"):
+        f = Instance(fmus[key], parameters=START)
+        outputs = [f.vr[n] for n in _names(f, "output")]
+        expected = {v.valueReference: START.get(v.name, float(v.start)) for v in f.md.modelVariables
+                    if v.causality == "parameter" and v.type in ("Real", "Float64")}
+        parameters = list(expected)
+        mixed = [*parameters[:2], *outputs[:5], *([0] if f.fmi3 else []), *outputs[5:], *parameters[2:]]
+        for k in range(12):
+            alone = _reals(f, outputs)
+            both = _reals(f, mixed)
+            got = dict(zip(mixed, both))
+            assert np.array_equal([got[vr] for vr in outputs], alone), (key, k)
+            assert all(got[vr] == value for vr, value in expected.items())
+            if f.fmi3:
+                assert got[0] == pytest.approx(k * H, abs=1e-15)
+            _drive(f, k)
+            f.fmu.doStep(k * H, H)
+        f.fmu.freeInstance()
+
+
+def _trajectory(path: Path, flag: str, monkeypatch, steps: int = 20, step_size: float = 1e-3,
+                h: float = H) -> np.ndarray:
+    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
+    f = Instance(path, parameters={**START, "solver.step_size": step_size})
+    names, rows, t = _names(f, "output"), [], 0.0
+    for k in range(steps):
+        _drive(f, k)
+        f.fmu.doStep(t, h)
+        t += h
+        rows.append(f.get(*names))
+    f.fmu.freeInstance()
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("step_size, h, steps", [(1e-3, 1e-6, 30), (1e-5, 0.05, 2), (1e-3, 0.0105, 4),
+                                                 (0.1, 0.003, 4), (1e-6, 1e-3, 2)])
+def test_tiny_and_large_communication_steps_bit_for_bit(fmus, monkeypatch, step_size, h, steps):
+    native = _trajectory(fmus["4link"], "1", monkeypatch, steps, step_size, h)
+    python = _trajectory(fmus["4link"], "0", monkeypatch, steps, step_size, h)
+    assert np.array_equal(native, python)
+    assert np.ptp(native[:, 0]) > 0 or steps == 2  # it moved
+
+
+def test_interleaved_instances_of_two_builds_and_states_across_kernel_on_and_off(fmus, monkeypatch):
+    """Two instances of one FMU and one of another build stepped in turn, kernel on, equal the
+    same instances alone with the kernel off; an FMU state taken with the kernel on resumes
+    exactly in an instance with it off, and back."""
+    a_path, c_path = fmus["4link"], fmus["4link+arm-left-fmi3"]
+    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "1")
+    a, b = Instance(a_path, "a", parameters=START), Instance(a_path, "b", parameters={**START, "robot.elbow.phi_start": 1.1})
+    c = Instance(c_path, "c", parameters=START)
+    rows = {x: [] for x in "abc"}
+    for k in range(15):
+        for name, f in zip("abc", (a, b, c)):
+            _drive(f, k)
+            f.fmu.doStep(k * H, H)
+            rows[name].append(f.get(*_names(f, "output")))
+    state = a.fmu.getFMUstate()
+    data = a.fmu.serializeFMUstate(state)
+    after_on = a.get(*_names(a, "output"))
+    for f in (a, b, c):
+        f.fmu.freeInstance()
+    assert np.array_equal(np.array(rows["a"]), _trajectory(a_path, "0", monkeypatch, 15))
+    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "0")
+    alone_b = Instance(a_path, parameters={**START, "robot.elbow.phi_start": 1.1})
+    alone_c = Instance(c_path, parameters=START)
+    for name, f in (("b", alone_b), ("c", alone_c)):
+        out = []
+        for k in range(15):
+            _drive(f, k)
+            f.fmu.doStep(k * H, H)
+            out.append(f.get(*_names(f, "output")))
+        tolerance = 1e-9 * max(1.0, np.abs(out).max())  # the weld wrench: tree inverse dynamics vs the DAE
+        assert np.abs(np.array(rows[name]) - np.array(out)).max() <= tolerance, name
+    # a kernel-on state into a kernel-off instance, stepped on, then back into kernel on
+    g = alone_b
+    g.fmu.setFMUstate(g.fmu.deSerializeFMUstate(data))
+    assert np.array_equal(g.get(*_names(g, "output")), after_on)
+    off = []
+    for k in range(15, 25):
+        _drive(g, k)
+        g.fmu.doStep(k * H, H)
+        off.append(g.get(*_names(g, "output")))
+    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "1")
+    h = Instance(a_path, parameters=START)
+    h.fmu.setFMUstate(h.fmu.deSerializeFMUstate(data))
+    on = []
+    for k in range(15, 25):
+        _drive(h, k)
+        h.fmu.doStep(k * H, H)
+        on.append(h.get(*_names(h, "output")))
+    assert np.array_equal(on, off)
+    for f in (alone_b, alone_c, h):
+        f.fmu.freeInstance()
+
+
+def _life_cycle(path: Path, flag: str, monkeypatch) -> list:
+    """Inputs set in Initialization Mode only, an infinite input, terminate then read, reset and
+    initialise again on the other side; every value read on the way."""
+    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
+    f = Instance(path, parameters=START, initialize=False)
+    outputs, inputs, seen = _names(f, "output"), _names(f, "input"), []
+    for n, name in enumerate(inputs):
+        f.set(name, 0.3 + 0.1 * n)
+    f.fmu.exitInitializationMode()
+    for k in range(8):
+        f.fmu.doStep(k * H, H)
+        seen.append(f.get(*outputs))
+    with pytest.raises(FMICallException):
+        f.set(inputs[0], float("inf"))
+    f.fmu.doStep(8 * H, H)  # with the value before the refused one
+    seen.append(f.get(*outputs))
+    f.fmu.terminate()
+    seen.append(f.get(*outputs))
+    with pytest.raises(FMICallException):
+        f.fmu.doStep(9 * H, H)
+    f.fmu.reset()
+    side = "right" if BUILDS[path.stem][3] == "left" else "left"
+    if f.fmi3:
+        f.fmu.enterInitializationMode(startTime=0.5)
+    else:
+        f.fmu.setupExperiment(startTime=0.5)
+        f.fmu.enterInitializationMode()
+    f.set("side", side)
+    for name, value in START.items():
+        f.set(name, value)
+    f.fmu.exitInitializationMode()
+    for k in range(8):
+        _drive(f, k)
+        f.fmu.doStep(0.5 + k * H, H)
+        seen.append(f.get(*outputs))
+    f.fmu.freeInstance()
+    return seen
+
+
+def test_life_cycle_with_the_kernel_equals_python(fmus, monkeypatch):
+    native = np.array(_life_cycle(fmus["4link"], "1", monkeypatch))
+    python = np.array(_life_cycle(fmus["4link"], "0", monkeypatch))
+    assert np.array_equal(native, python)
+    assert not np.array_equal(native[9], native[10])  # the other side moves otherwise
+
+
+@pytest.mark.xfail(strict=True, reason="fmu/unit.py PlantUnit.do_step keeps the refused step's inputs as the "
+                                       "applied ones (self._loads, self.applied_inputs set before the step), so the "
+                                       "weld wrench after a refused step is the refused inputs' with the kernel, and "
+                                       "with it off depends on whether it was read before")
+def test_outputs_after_a_refused_step_are_those_before_it(fmus, monkeypatch):
+    runs = []
+    for flag in ("1", "0"):
+        monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
+        f = Instance(fmus["4link+arm-left-fmi3"], parameters=START)
+        names, last = _names(f, "output"), None
+        for k in range(3000):  # alternating torques: the refused step's differ from the last good one's
+            f.set("robot.motor2.tau", -(30.0 if k % 2 else 20.0))
+            try:
+                f.fmu.doStep(k * H, H)
+            except FMICallException:
+                break
+            last = f.get(*names)
+        runs.append((last, f.get(*names)))
+        f.fmu.freeInstance()
+    for before, after in runs:
+        assert np.array_equal(before, after)
+
+
+def test_the_c_importer_runs_the_kernel_bit_for_bit_as_python(fmus, tmp_path):
+    """tests/native/fmi2_importer.c (no Python in its process) with the kernel on and off."""
+    exe = tmp_path / "fmi2_importer"
+    subprocess.run(["cc", "-std=c11", "-D_DEFAULT_SOURCE", "-O1", "-o", str(exe),
+                    str(Path(__file__).parent / "native" / "fmi2_importer.c"), "-ldl", "-lm", "-lpthread"], check=True)
+    binary, guid, vr = _unpacked(fmus["4link"])
+    refs = [str(vr[n]) for n in ("robot.motor1.tau", "robot.motor2.tau", "robot.motor1.phi", "robot.motor2.phi")]
+    out = {}
+    for flag in ("1", "0"):
+        run = subprocess.run([str(exe), str(binary), (binary.parents[2] / "resources").as_uri(), guid, "400", str(H),
+                              *refs], capture_output=True, text=True, timeout=300,
+                             env={"PATH": "/usr/bin:/bin", "ARMROBOT_FMU_KERNEL": flag})
+        assert run.returncode == 0, run.stderr
+        out[flag] = np.loadtxt(run.stdout.splitlines())
+    assert np.array_equal(out["1"], out["0"]) and np.ptp(out["1"][:, 0]) > 1e-3
