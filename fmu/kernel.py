@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import os
 import struct
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -168,7 +169,10 @@ class Kernel:
     def __init__(self, unit):
         plant, fast, vrs = unit.plant, unit.fast, unit.value_reference
         eq = fast.reduced.equations
-        self.key = _key(unit)
+        # the stepper by a weak reference, not by id(): CPython gives a new object the address of
+        # a freed one (a stepper released by terminate, then one of another side after reset)
+        self.stepper = weakref.ref(fast)
+        self.frictions = _frictions(unit)
         self.inputs = list(unit.inputs)
         offset = np.asarray(eq.q_ref) - np.asarray(eq.S) @ np.asarray(eq.theta_ref)
         independent = {plant.index[c]: k for k, c in enumerate(eq.coordinates)}
@@ -226,9 +230,9 @@ class Kernel:
         return out
 
 
-def _key(unit) -> tuple:
-    """What the static part depends on: the stepper (its plant) and the force elements' values."""
-    return id(unit.fast), tuple(unit.fast.reduced.forces.elements.values())
+def _frictions(unit) -> tuple:
+    """The force elements' values, which the static part depends on besides the stepper (its plant)."""
+    return tuple(unit.fast.reduced.forces.elements.values())
 
 
 def pack(unit, cache: dict) -> bytes:
@@ -240,7 +244,7 @@ def pack(unit, cache: dict) -> bytes:
     if unit.dirty:  # a tunable parameter changed: retuned now, as the next step would
         unit.retune()
     kernel = cache.get("kernel")
-    if kernel is None or kernel.key != _key(unit):
+    if kernel is None or kernel.stepper() is not unit.fast or kernel.frictions != _frictions(unit):
         kernel = cache["kernel"] = Kernel(unit)
     fast = unit.fast
     inputs = [len(kernel.inputs)]

@@ -5,6 +5,7 @@ same FMU run entirely in Python (ARMROBOT_FMU_KERNEL=0) or against itself read a
 from __future__ import annotations
 
 import math
+import struct
 import subprocess
 from pathlib import Path
 
@@ -232,3 +233,31 @@ def test_the_c_importer_runs_the_kernel_bit_for_bit_as_python(fmus, tmp_path):
         assert run.returncode == 0, run.stderr
         out[flag] = np.loadtxt(run.stdout.splitlines())
     assert np.array_equal(out["1"], out["0"]) and np.ptp(out["1"][:, 0]) > 1e-3
+
+
+def test_a_new_stepper_where_a_freed_one_was_gets_its_own_kernel(fmus, tmp_path, monkeypatch):
+    """The kernel's static part was cached under id(stepper): CPython gives a new object the
+    address of a freed one, so after terminate (the stepper goes), reset and initialisation on the
+    other side, the new stepper could get the old side's equations. Every id() made equal here."""
+    import zipfile
+
+    from armrobot.fmu import kernel
+    from armrobot.fmu.slave import Slave
+
+    zipfile.ZipFile(fmus["4link"]).extractall(tmp_path)
+    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "1")
+    monkeypatch.setattr(kernel, "id", lambda _: 1, raising=False)  # the address reused
+
+    def started(slave: Slave, side: str) -> bytes:
+        slave.enter_initialization_mode(0.0)
+        slave.set("string", struct.pack("I", slave.unit.value_reference["side"]), side.encode() + b"\0")
+        assert slave.exit_initialization_mode()[0] == 0
+        return slave.kernel()[1]
+
+    slave = Slave(str(tmp_path / "resources"), "reused", 2, False)
+    right = started(slave, "right")
+    slave.terminate()
+    slave.reset()
+    left = started(slave, "left")
+    fresh = started(Slave(str(tmp_path / "resources"), "fresh", 2, False), "left")
+    assert left == fresh and left != right
