@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from armrobot.models.forces import JointFriction
 from armrobot.models.interfaces import GROUND
 from armrobot.models.joints import ROTATION
 from armrobot.plant import channels
@@ -65,6 +66,7 @@ class _Element:
     inertia: tuple[float, ...] = (0.0,) * 6
 
     def values(self) -> list[float]:
+        """The element's TREE record (see fmu/native/kernel.c)."""
         return [self.parent, *self.R.reshape(9), *self.p, self.motion, *self.axis, self.row, self.mass, *self.com,
                 *self.inertia]
 
@@ -81,8 +83,7 @@ class Tree:
     def __init__(self, plant, bodies: set[str], massive: set[str]):
         desc = plant.description
         self.elements: list[_Element] = []
-        self.body: dict[str, int] = {}
-        self.coordinate_element: dict[str, int] = {}
+        self.body: dict[str, int] = {}  # body name -> the element that is its frame
         needed = _with_ancestors(desc, bodies)
         by_name = {b.name: b for b in desc.bodies}
         for joint in joint_order(desc):
@@ -95,7 +96,6 @@ class Tree:
                 axis = np.asarray(c.axis, dtype=float)
                 axis = tuple(map(float, axis / np.linalg.norm(axis)))
                 parent = self._add(_Element(parent, np.eye(3), np.zeros(3), motion, axis, plant.index[c.name]))
-                self.coordinate_element[c.name] = parent
             Rc, pc = joint.child_frame.R, joint.child_frame.p
             body = by_name[joint.child]
             element = _Element(parent, Rc.T, -Rc.T @ pc)
@@ -181,7 +181,7 @@ class Kernel:
         coords = [len(eq.names)] + [x for i, r in enumerate(eq.S) for x in (offset[i], *r, independent.get(i, -1))]
         forces = [len(fast.reduced.forces.elements)]
         for element, i, c0, s1, s2 in fast.reduced.forces.records():
-            if hasattr(element, "viscous"):
+            if isinstance(element, JointFriction):
                 forces += [FRICTION, i, c0, s1, s2, element.viscous, element.coulomb, element.smoothing, 0.0, 0.0, 0.0]
             else:
                 forces += [PASSIVE, i, c0, s1, s2, element.k_low, element.k_high, element.rate, element.q_low,
