@@ -300,14 +300,18 @@ class PlantUnit:
         if bad:
             raise UnitError(f"input {bad[0]} = {inputs[bad[0]]!r} is not finite")
         loads = loads_from_outputs(self.plant, inputs)
-        before, self._loads, self.applied_inputs = self._loads, loads, inputs
+        before, held = self._loads, self.applied_inputs
+        self._loads, self.applied_inputs = loads, inputs
         self.fast.set_loads(loads)
         try:
             if loads != before:  # held inputs changed: the start accelerations jump with them
                 self.fast.restart(before)
             self.fast.advance(step_size)
         except ArmrobotError as err:
-            self._restart()  # the solver's state is undefined after a failed step: back to the last good one
+            # the solver's state is undefined after a failed step: back to the last good one, with its
+            # inputs, so that outputs read now (the weld wrench too) are those before the refused step
+            self._loads, self.applied_inputs = before, held
+            self._restart()
             raise UnitError(str(err)) from None
         self.q, self.v = self.fast.state()
         self.time = current_time + step_size

@@ -195,10 +195,6 @@ def test_life_cycle_with_the_kernel_equals_python(fmus, monkeypatch):
     assert not np.array_equal(native[9], native[10])  # the other side moves otherwise
 
 
-@pytest.mark.xfail(strict=True, reason="fmu/unit.py PlantUnit.do_step keeps the refused step's inputs as the "
-                                       "applied ones (self._loads, self.applied_inputs set before the step), so the "
-                                       "weld wrench after a refused step is the refused inputs' with the kernel, and "
-                                       "with it off depends on whether it was read before")
 def test_outputs_after_a_refused_step_are_those_before_it(fmus, monkeypatch):
     runs = []
     for flag in ("1", "0"):
