@@ -238,11 +238,11 @@ def _frictions(unit) -> tuple:
 def pack(unit, cache: dict) -> bytes:
     """The kernel of `unit` at its current state, or b'' when the unit has none (not initialised,
     the full plant, or disabled); `cache` keeps the static part between calls."""
+    # a tunable parameter changed: Python takes the next step (it retunes first); retuned here,
+    # the outputs read before that step (the weld wrench) would already be the new friction's
     if not (enabled() and unit.started and unit.plant is not None and isinstance(unit.fast, ReducedStepper)
-            and unit.fast.x is not None):
+            and unit.fast.x is not None) or unit.dirty:
         return b""
-    if unit.dirty:  # a tunable parameter changed: retuned now, as the next step would
-        unit.retune()
     kernel = cache.get("kernel")
     if kernel is None or kernel.stepper() is not unit.fast or kernel.frictions != _frictions(unit):
         kernel = cache["kernel"] = Kernel(unit)

@@ -257,3 +257,31 @@ def test_a_new_stepper_where_a_freed_one_was_gets_its_own_kernel(fmus, tmp_path,
     left = started(slave, "left")
     fresh = started(Slave(str(tmp_path / "resources"), "fresh", 2, False), "left")
     assert left == fresh and left != right
+
+
+def _retuned(path: Path, flag: str, monkeypatch) -> np.ndarray:
+    """Outputs read after each step and again right after retuning friction between steps."""
+    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
+    f = Instance(path, parameters=START)
+    names, rows = _names(f, "output"), []
+    for k in range(12):
+        _drive(f, k)
+        f.fmu.doStep(k * H, H)
+        rows.append(f.get(*names))
+        if k % 4 == 1:
+            f.set("robot.motor1.friction.viscous", 0.5 + 0.1 * k)
+            f.set("robot.motor2.friction.coulomb", 0.3)
+            rows.append(f.get(*names))
+    f.fmu.freeInstance()
+    return np.array(rows)
+
+
+def test_friction_retuned_between_steps_acts_from_the_next_step_as_in_python(fmus, monkeypatch):
+    """A tunable parameter set between steps changes nothing until the next doStep: the weld
+    wrench read right after it (it depends on the friction through the accelerations) was the
+    new friction's with the kernel, the last step's without (0.7 N apart on the 12-link arm)."""
+    path = fmus["4link+arm-left-fmi3"]
+    native, python = _retuned(path, "1", monkeypatch), _retuned(path, "0", monkeypatch)
+    assert np.array_equal(native[:, :4], python[:, :4])
+    scale = np.maximum(1.0, np.abs(python).max(axis=0))
+    assert (np.abs(native - python) <= 1e-9 * scale).all()
