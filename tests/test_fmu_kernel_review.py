@@ -285,3 +285,19 @@ def test_friction_retuned_between_steps_acts_from_the_next_step_as_in_python(fmu
     assert np.array_equal(native[:, :4], python[:, :4])
     scale = np.maximum(1.0, np.abs(python).max(axis=0))
     assert (np.abs(native - python) <= 1e-9 * scale).all()
+
+
+@pytest.mark.xfail(strict=True, reason="fmu/unit.py PlantUnit.initialize reports the assembled q, v (Newton, to the "
+                                       "assembly tolerance) while the reduced plant, and so the kernel, starts from "
+                                       "their map of theta: dependent coordinates differ by up to 1e-10 rad until the "
+                                       "first step; fix: self.q, self.v = self.fast.state() after self._restart()")
+def test_outputs_right_after_initialisation_equal_with_the_kernel_on_and_off(fmus, monkeypatch):
+    for key in ("4link", "4link+arm-left-fmi3"):
+        first = []
+        for flag in ("1", "0"):
+            monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
+            f = Instance(fmus[key], parameters=START)
+            names = [n for n in _names(f, "output") if not n.startswith("interaction.")]
+            first.append(f.get(*names))
+            f.fmu.freeInstance()
+        assert np.array_equal(*first), key
