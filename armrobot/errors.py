@@ -44,15 +44,16 @@ def refuse_overwrite(path, force: bool) -> None:
 
 
 @contextlib.contextmanager
-def atomic_write(path: str | Path) -> Iterator[Path]:
+def atomic_write(path: str | Path, suffix: str = "") -> Iterator[Path]:
     """A temporary file beside `path` (same folder, so the rename is atomic) for the block to
     write; when the block ends without error it gets the user's umask permissions (a
     temporary file is private) and replaces `path`, else it is removed and `path` is left as
     it was. `path`'s folder is created if needed; refusing an existing `path` is the
-    caller's (:func:`refuse_overwrite`)."""
+    caller's (:func:`refuse_overwrite`). The temporary's name ends with `suffix` (for writers
+    that tell the format by the extension)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
     os.close(handle)
     temporary = Path(name)
     try:

@@ -173,4 +173,4 @@ def write(path: str | Path, trial: Trial, force: bool = False, description: str 
         c.add_parameter("ARMROBOT", "SYNTHETIC", [str(x) for x in synthetic] if isinstance(synthetic, list) else str(synthetic))
     if description:
         c.add_parameter("ARMROBOT", "DESCRIPTION", description)
-    write_atomically(path, lambda tmp: c.write(str(tmp)), path.with_name(path.stem + ".part.c3d"), force)
+    write_atomically(path, lambda tmp: c.write(str(tmp)), force, ".c3d")

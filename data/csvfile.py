@@ -47,4 +47,4 @@ def write(path: str | Path, columns: dict[str, np.ndarray], force: bool = False)
             w.writerow(names)
             w.writerows([[repr(float(x)) for x in row] for row in table])
 
-    write_atomically(path, write_table, path.with_name(path.name + ".part"), force)
+    write_atomically(path, write_table, force)

@@ -31,7 +31,7 @@ def read_trial(path: str | Path, side: str | None = None) -> Trial:
 
 def trial_files(paths: list[str | Path], exclude: str | Path | None = None) -> list[Path]:
     """The trial files named by `paths` (files, or folders searched recursively), sorted;
-    partial writes and anything under `exclude` (e.g. a results folder) are left out.
+    partial writes (hidden temporaries) and anything under `exclude` (e.g. a results folder) are left out.
     A path that does not exist is refused (TrialError) before any is listed."""
     missing = [str(p) for p in map(Path, paths) if not p.exists()]
     if missing:  # refused before any trial runs, so nothing is written
@@ -40,7 +40,7 @@ def trial_files(paths: list[str | Path], exclude: str | Path | None = None) -> l
     out: list[Path] = []
     for p in map(Path, paths):
         if p.is_dir():
-            out += sorted(f for f in p.rglob("*") if f.suffix.lower() in SUFFIXES and ".part" not in f.name
+            out += sorted(f for f in p.rglob("*") if f.suffix.lower() in SUFFIXES and not f.name.startswith(".")
                           and not (skip is not None and skip in f.resolve().parents))
         else:
             out.append(p)

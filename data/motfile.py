@@ -67,5 +67,4 @@ def write(path: str | Path, trial: Trial, in_degrees: bool = True, force: bool =
             f"nColumns={len(names) + 1}", f"inDegrees={'yes' if in_degrees else 'no'}", "endheader",
             "\t".join(["time"] + names)]
     body = ["\t".join(repr(float(x)) for x in row) for row in np.column_stack(cols)]
-    write_atomically(path, lambda tmp: tmp.write_text("\n".join(head + body) + "\n"),
-                     path.with_name(path.name + ".part"), force)
+    write_atomically(path, lambda tmp: tmp.write_text("\n".join(head + body) + "\n"), force)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import TrialError, refuse_overwrite
+from armrobot.errors import TrialError, atomic_write, refuse_overwrite
 
 SIDES = {"right": "Right", "left": "Left"}
 
@@ -114,13 +114,15 @@ def numeric_rows(source, rows, width: int) -> np.ndarray:
     return np.array(data, dtype=float).reshape(-1, width)
 
 
-def write_atomically(path: Path, write, temporary: Path, force: bool) -> None:
-    """Write through `write(temporary)` then move it onto `path`, so a failed write leaves
-    whatever was at `path` untouched; an existing `path` needs `force`."""
+def write_atomically(path: Path, write, force: bool, suffix: str = "") -> None:
+    """Write through `write(temporary)` then move it onto `path` (:func:`armrobot.errors.atomic_write`),
+    so a failed write leaves whatever was at `path` untouched and no temporary behind; an
+    existing `path` needs `force`. `suffix` ends the temporary's name (a writer that reads the
+    format from it)."""
     refuse_overwrite(path, force)
     try:
-        write(temporary)
-        temporary.replace(path)
+        with atomic_write(path, suffix) as temporary:
+            write(temporary)
     except OSError as e:
         raise TrialError(f"{path}: cannot write: {e.strerror}") from None
 
