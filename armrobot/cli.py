@@ -254,7 +254,9 @@ def cmd_verify(args) -> int:
     report.write_summary(targets[1], summary)
     figures = report.figures(out, good)
     view = report.top_view(out, good)
-    print(f"{len(good)} trial(s) evaluated; wrote {targets[0]}, {targets[1]} and {len(figures) + bool(view)} figure(s) in {out}")
+    stale = report.remove_stale_figures(out, figures + ([view] if view else []))
+    print(f"{len(good)} trial(s) evaluated; wrote {targets[0]}, {targets[1]} and {len(figures) + bool(view)} figure(s) in {out}"
+          + (f"; removed {len(stale)} figure(s) of the earlier run" if stale else ""))
     for r in good:
         for note in r.notes:
             print(f"armrobot: note: {r.file}: {note}", file=sys.stderr)

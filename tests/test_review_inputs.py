@@ -224,3 +224,20 @@ def test_verify_says_which_robot_and_plant_it_uses_in_one_line(capsys, tmp_path,
     main(["verify", _trial(1), "--conditions", "1", "--out", str(tmp_path / "out"), *options])
     out = capsys.readouterr().out.splitlines()
     assert out[0] == line and sum(x.startswith("robot: ") for x in out) == 1
+
+
+def test_verify_force_into_an_earlier_run_leaves_no_figure_of_it(capsys, tmp_path):
+    """An earlier run's figures that this run does not write again are removed (by verify's own
+    names only): every figure in the folder belongs to the tables beside it."""
+    from armrobot.cli import main
+
+    out = tmp_path / "out"
+    out.mkdir()
+    for name in ("condition4_torques.png", "condition3_angles.png", "condition_notes.txt", "mine.png"):
+        (out / name).write_text("earlier")
+    assert main(["verify", _trial(1), "--conditions", "1", "--out", str(out)]) == 2  # refused without --force
+    assert main(["verify", _trial(1), "--conditions", "1", "--out", str(out), "--force"]) == 0
+    assert "removed 2 figure(s) of the earlier run" in capsys.readouterr().out
+    names = {p.name for p in out.iterdir()}
+    assert {"condition1_angles.png", "condition_notes.txt", "mine.png", "trials.csv"} <= names
+    assert not names & {"condition4_torques.png", "condition3_angles.png"}

@@ -110,6 +110,20 @@ def figures(out: Path, results: list[TrialResult]) -> list[Path]:
     return written
 
 
+FIGURES = tuple(f"condition{c}_{kind}s.png" for kind in ("angle", "torque") for c in (1, 2, 3, 4)) + ("top_view.png",)
+
+
+def remove_stale_figures(out: Path, written: list[Path]) -> list[Path]:
+    """Remove the figures an earlier verify run left in `out` that this run did not write again
+    (only :data:`FIGURES`' names: nothing else in the folder is touched), so that every figure
+    there belongs to the tables beside it; the removed paths."""
+    kept = {Path(p).name for p in written}
+    stale = [out / name for name in FIGURES if name not in kept and (out / name).is_file()]
+    for path in stale:
+        path.unlink()
+    return stale
+
+
 def top_view(out: Path, results: list[TrialResult]) -> Path | None:
     """Top view of the linkage and arm at the start and the farthest point of a reach."""
     from armrobot.data.files import read_trial
