@@ -44,6 +44,13 @@ def _drive(f: Instance, k: int) -> None:
         f.set(name, 0.4 * math.sin(7.0 * k * H + n) * (0.25 if name.startswith("arm.") else 1.0))
 
 
+def _step(f: Instance, k: int, t: float | None = None, h: float = H) -> list[float]:
+    """Step k (from t, default k H, over h s) under _drive's torques; every output after it."""
+    _drive(f, k)
+    f.fmu.doStep(k * H if t is None else t, h)
+    return f.get(*_names(f, "output"))
+
+
 def _reals(f: Instance, vrs: list[int]) -> np.ndarray:
     return np.array((f.fmu.getFloat64 if f.fmi3 else f.fmu.getReal)(vrs))
 
@@ -77,12 +84,7 @@ def _trajectory(path: Path, flag: str, monkeypatch, steps: int = 20, step_size: 
                 h: float = H) -> np.ndarray:
     monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
     f = Instance(path, parameters={**START, "solver.step_size": step_size})
-    names, rows, t = _names(f, "output"), [], 0.0
-    for k in range(steps):
-        _drive(f, k)
-        f.fmu.doStep(t, h)
-        t += h
-        rows.append(f.get(*names))
+    rows = [_step(f, k, k * h, h) for k in range(steps)]
     f.fmu.freeInstance()
     return np.array(rows)
 
@@ -102,14 +104,13 @@ def test_interleaved_instances_of_two_builds_and_states_across_kernel_on_and_off
     exactly in an instance with it off, and back."""
     a_path, c_path = fmus["4link"], fmus["4link+arm-left-fmi3"]
     monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "1")
-    a, b = Instance(a_path, "a", parameters=START), Instance(a_path, "b", parameters={**START, "robot.elbow.phi_start": 1.1})
+    other = {**START, "robot.elbow.phi_start": 1.1}
+    a, b = Instance(a_path, "a", parameters=START), Instance(a_path, "b", parameters=other)
     c = Instance(c_path, "c", parameters=START)
     rows = {x: [] for x in "abc"}
     for k in range(15):
         for name, f in zip("abc", (a, b, c)):
-            _drive(f, k)
-            f.fmu.doStep(k * H, H)
-            rows[name].append(f.get(*_names(f, "output")))
+            rows[name].append(_step(f, k))
     state = a.fmu.getFMUstate()
     data = a.fmu.serializeFMUstate(state)
     after_on = a.get(*_names(a, "output"))
@@ -117,33 +118,21 @@ def test_interleaved_instances_of_two_builds_and_states_across_kernel_on_and_off
         f.fmu.freeInstance()
     assert np.array_equal(np.array(rows["a"]), _trajectory(a_path, "0", monkeypatch, 15))
     monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "0")
-    alone_b = Instance(a_path, parameters={**START, "robot.elbow.phi_start": 1.1})
+    alone_b = Instance(a_path, parameters=other)
     alone_c = Instance(c_path, parameters=START)
     for name, f in (("b", alone_b), ("c", alone_c)):
-        out = []
-        for k in range(15):
-            _drive(f, k)
-            f.fmu.doStep(k * H, H)
-            out.append(f.get(*_names(f, "output")))
+        out = [_step(f, k) for k in range(15)]
         tolerance = 1e-9 * max(1.0, np.abs(out).max())  # the weld wrench: tree inverse dynamics vs the DAE
         assert np.abs(np.array(rows[name]) - np.array(out)).max() <= tolerance, name
     # a kernel-on state into a kernel-off instance, stepped on, then back into kernel on
     g = alone_b
     g.fmu.setFMUstate(g.fmu.deSerializeFMUstate(data))
     assert np.array_equal(g.get(*_names(g, "output")), after_on)
-    off = []
-    for k in range(15, 25):
-        _drive(g, k)
-        g.fmu.doStep(k * H, H)
-        off.append(g.get(*_names(g, "output")))
+    off = [_step(g, k) for k in range(15, 25)]
     monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "1")
     h = Instance(a_path, parameters=START)
     h.fmu.setFMUstate(h.fmu.deSerializeFMUstate(data))
-    on = []
-    for k in range(15, 25):
-        _drive(h, k)
-        h.fmu.doStep(k * H, H)
-        on.append(h.get(*_names(h, "output")))
+    on = [_step(h, k) for k in range(15, 25)]
     assert np.array_equal(on, off)
     for f in (alone_b, alone_c, h):
         f.fmu.freeInstance()
@@ -180,10 +169,7 @@ def _life_cycle(path: Path, flag: str, monkeypatch) -> list:
     for name, value in START.items():
         f.set(name, value)
     f.fmu.exitInitializationMode()
-    for k in range(8):
-        _drive(f, k)
-        f.fmu.doStep(0.5 + k * H, H)
-        seen.append(f.get(*outputs))
+    seen += [_step(f, k, 0.5 + k * H) for k in range(8)]
     f.fmu.freeInstance()
     return seen
 
@@ -265,9 +251,7 @@ def _retuned(path: Path, flag: str, monkeypatch) -> np.ndarray:
     f = Instance(path, parameters=START)
     names, rows = _names(f, "output"), []
     for k in range(12):
-        _drive(f, k)
-        f.fmu.doStep(k * H, H)
-        rows.append(f.get(*names))
+        rows.append(_step(f, k))
         if k % 4 == 1:
             f.set("robot.motor1.friction.viscous", 0.5 + 0.1 * k)
             f.set("robot.motor2.friction.coulomb", 0.3)
