@@ -56,8 +56,8 @@ def _reals(f: Instance, vrs: list[int]) -> np.ndarray:
 
 
 def test_a_get_mixing_outputs_with_parameters_and_time_answers_the_outputs_as_alone(fmus, monkeypatch):
-    """libcosim reads every real variable (and the time, FMI 3) each step: the outputs in such a
-    read were all Python's, a few 1e-12 N (wrench) and, right after initialisation, up to 1e-10
+    """libcosim reads every variable each step (and FMI 3 importers the time): the outputs in a
+    read of reals mixed with others were all Python's, a few 1e-12 N (wrench) and, right after initialisation, up to 1e-10
     rad (arm coordinates, assembled q instead of the map of θ) off the same outputs read alone."""
     monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "1")
     for key in ("4link+arm-left-fmi3", "12link+active-arm"):
@@ -75,6 +75,9 @@ def test_a_get_mixing_outputs_with_parameters_and_time_answers_the_outputs_as_al
             assert all(got[vr] == value for vr, value in expected.items())
             if f.fmi3:
                 assert got[0] == pytest.approx(k * H, abs=1e-15)
+            side, = f.fmu.getString([f.vr["side"]])  # as libcosim: strings and booleans each step too
+            assert (side.decode() if isinstance(side, bytes) else side) == BUILDS[key][3]
+            assert list(f.fmu.getBoolean([f.vr["robot.friction.enabled"]])) == [True]
             _drive(f, k)
             f.fmu.doStep(k * H, H)
         f.fmu.freeInstance()

@@ -272,17 +272,38 @@ static void load_kernel(Bridge *b)
     free(blob);
 }
 
-int bridge_call(Bridge *b, const char *method, void **out, size_t *out_size, const char *format, ...)
+/* A call into Python with the kernel protocol: the state handed over first, and afterwards the
+ * kernel reloaded unless the call only reads (a get, an FMU state, the time), which moves
+ * nothing the kernel holds: it stays as synced. */
+static int protocol_call(Bridge *b, int reads, const char *method, void **out, size_t *out_size, const char *format,
+                         va_list ap)
 {
     if (out) { *out = NULL; *out_size = 0; }
     int s = sync_kernel(b, method);
     if (s > STATUS_WARNING)
         return s;
+    s = call_slave(b, method, out, out_size, format, ap);
+    if (!reads)
+        load_kernel(b);
+    return s;
+}
+
+int bridge_call(Bridge *b, const char *method, void **out, size_t *out_size, const char *format, ...)
+{
     va_list ap;
     va_start(ap, format);
-    s = call_slave(b, method, out, out_size, format, ap);
+    int s = protocol_call(b, 0, method, out, out_size, format, ap);
     va_end(ap);
-    load_kernel(b);
+    return s;
+}
+
+/* bridge_call of a method that changes nothing in the slave */
+static int bridge_read(Bridge *b, const char *method, void **out, size_t *out_size, const char *format, ...)
+{
+    va_list ap;
+    va_start(ap, format);
+    int s = protocol_call(b, 1, method, out, out_size, format, ap);
+    va_end(ap);
     return s;
 }
 
@@ -303,7 +324,7 @@ int bridge_time(Bridge *b, double *time)
     }
     void *out;
     size_t size;
-    int s = bridge_call(b, "current_time", &out, &size, "");
+    int s = bridge_read(b, "current_time", &out, &size, "");
     if (s <= STATUS_WARNING && size == sizeof *time)
         memcpy(time, out, sizeof *time);
     else if (s <= STATUS_WARNING)
@@ -429,7 +450,7 @@ static int forward_get(Bridge *b, const char *kind, const unsigned *vr, size_t n
 {
     void *out;
     size_t got;
-    int s = bridge_call(b, "get", &out, &got, "sb", kind, (const char *)vr, n * sizeof *vr);
+    int s = bridge_read(b, "get", &out, &got, "sb", kind, (const char *)vr, n * sizeof *vr);
     if (s <= STATUS_WARNING && got == size)
         memcpy(values, out, size);
     else if (s <= STATUS_WARNING)
@@ -456,7 +477,7 @@ int bridge_get_strings(Bridge *b, const unsigned *vr, size_t n, const char **val
         return STATUS_OK;
     void *out;
     size_t size;
-    int s = bridge_call(b, "get", &out, &size, "sb", "string", (const char *)vr, n * sizeof *vr);
+    int s = bridge_read(b, "get", &out, &size, "sb", "string", (const char *)vr, n * sizeof *vr);
     if (s > STATUS_WARNING) {
         free(out);
         return s;
@@ -525,7 +546,7 @@ int bridge_get_state(Bridge *b, void **state)
 {
     void *data;
     size_t size;
-    int s = bridge_call(b, "get_state", &data, &size, "");
+    int s = bridge_read(b, "get_state", &data, &size, "");
     if (s > STATUS_WARNING) {
         free(data);
         return s;
