@@ -1,12 +1,16 @@
 """Benchmark: armrobot's co-simulation master — plant FMU + `pd` controller FMU at a 1 ms step.
 
 For each plant model (FMI 2.0): 1 s of a minimum-jerk reach to the study's target 2,
-tracked by the `pd` controller FMU (kp 40, kd 1.5) through `armrobot.cosim` (gauss-seidel,
-every output recorded), beside the plant FMU alone stepped by a bare fmpy loop at the
-same step (sinusoidal torques set, every output read each step). Prints the real-time
-factors (wall time / simulated time) and the master's overhead as their ratio; medians of
-BENCH_REPEAT runs (default 3) — the machine is shared, timings are noisy. JSON goes to
-``out/cosim_bench.json``. Run with ``.venv/bin/python benchmarks/cosim_speed.py``.
+tracked by the `pd` controller FMU (kp 40, kd 1.5) through `armrobot.cosim` (gauss-seidel
+and jacobi, every output recorded), beside each FMU alone in a bare fmpy loop at the same
+step (the plant: sinusoidal torques set, every output read; the pd FMU: its inputs set,
+its outputs read). Prints µs per 1 ms step of the master's steps (`Run.wall["steps"]`:
+the loop, without instantiation) against the two FMUs alone, their ratio (the master's
+overhead; the figure the master is judged by, target ≤ 2) and what the master adds per
+step; then the whole run as a user sees it (instantiation, initial exchange, steps and
+freeing, in s per simulated s). Medians of BENCH_REPEAT runs (default 3) — the machine is
+shared, timings are noisy. JSON goes to ``out/cosim_bench.json``. Run with
+``.venv/bin/python benchmarks/cosim_speed.py``.
 """
 
 from __future__ import annotations
@@ -20,9 +24,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from fmpy import read_model_description
+
 from armrobot.controllers.pd import PD
 from armrobot.controllers.table import minimum_jerk_reference
-from armrobot.cosim.master import simulate
+from armrobot.cosim.master import Run
 from armrobot.cosim.system import FMU, ComponentSpec, System
 from armrobot.cosim.wiring import wire_by_name
 from armrobot.fmu.builder import build_fmu
@@ -32,41 +38,62 @@ from suite import fmpy_runs  # benchmarks/: run as a script, its folder is on th
 REPEAT = int(os.environ.get("BENCH_REPEAT", 3))
 MODELS = (("kinarm-exo-4link", "none"), ("kinarm-exo", "none"), ("kinarm-exo-4link", "passive"),
           ("kinarm-exo", "passive"))
+ORDERINGS = ("gauss-seidel", "jacobi")
 H, SPAN = 1e-3, 1.0
+STEPS = round(SPAN / H)
 
 
-def alone(path: Path) -> float:
-    """Wall seconds per simulated second of the plant FMU in a bare fmpy loop."""
-    return statistics.median(fmpy_runs(path, H, read=True, span=SPAN)) / SPAN
+def alone(path: Path, inputs: list[str] | None = None, values=None) -> float:
+    """µs per step of an FMU in a bare fmpy loop (`inputs` set to `values(t)`, every output read)."""
+    extra = {} if inputs is None else {"inputs": inputs, "values": values}
+    return statistics.median(fmpy_runs(path, H, read=True, span=SPAN, **extra)) / STEPS * 1e6
 
 
-def through_master(plant: Path, controller: Path) -> float:
-    """Wall seconds per simulated second of plant + controller FMU in armrobot's master."""
+def pd_alone(controller: Path) -> float:
+    """µs per step of the pd FMU alone: its angles and rates set (a slow ramp), its torques read."""
+    inputs = [v.name for v in read_model_description(str(controller)).modelVariables if v.causality == "input"]
+    return alone(controller, inputs, lambda t: [0.01 * t] * len(inputs))
+
+
+def through_master(plant: Path, controller: Path, ordering: str) -> tuple[float, float]:
+    """µs per step of the master's steps, and wall s per simulated s of the whole run
+    (instantiation, initial exchange, steps, freeing), plant + controller FMU."""
     specs = [ComponentSpec("plant", str(plant), FMU), ComponentSpec("pd", str(controller), FMU)]
     system = System("bench", specs, wire_by_name(specs))
-    runs = []
+    steps, whole = [], []
     for _ in range(REPEAT):
         t0 = time.perf_counter()
-        simulate(system, SPAN, H)
-        runs.append((time.perf_counter() - t0) / SPAN)  # instantiation included, as a user sees it
-    return statistics.median(runs)
+        run = Run(system)
+        try:
+            run.simulate(SPAN, H, ordering)
+        finally:
+            run.close()
+        whole.append((time.perf_counter() - t0) / SPAN)
+        steps.append(run.wall["steps"] / STEPS * 1e6)
+    return statistics.median(steps), statistics.median(whole)
 
 
 def main() -> None:
     print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}; "
-          f"{REPEAT} repetitions, medians")
+          f"{REPEAT} repetitions, medians; µs per 1 ms step")
     reference = minimum_jerk_reference((0.0, math.pi / 2), (0.3, 1.2), duration=SPAN)
     figures = {}
     with tempfile.TemporaryDirectory() as tmp:
         controller = build_controller_fmu(PD(reference, 40.0, 1.5), Path(tmp) / "pd.fmu")
+        c = pd_alone(controller)
+        print(f"pd FMU alone: {c:5.1f}")
         for robot, arm in MODELS:
             name = robot + ("+arm" if arm != "none" else "")
             plant = build_fmu(robot, Path(tmp) / f"{name.replace('+', '_')}.fmu", arm=arm)
-            a, m = alone(plant), through_master(plant, controller)
-            figures[name] = {"plant_alone_rtf": a, "master_rtf": m, "overhead": m / a}
-            # wall s per simulated s, and its inverse as the suite prints it (× faster than real time)
-            print(f"{name:22s} plant FMU alone: {a:6.3f} s/s ({1 / a:5.1f}× real time)   plant + pd FMU in the "
-                  f"master: {m:6.3f} s/s ({1 / m:5.1f}× real time)   overhead ×{m / a:4.2f}")
+            a = alone(plant)
+            figures[name] = {"plant_alone_us": a, "pd_alone_us": c}
+            for ordering in ORDERINGS:
+                m, whole = through_master(plant, controller, ordering)
+                figures[name][ordering] = {"master_steps_us": m, "overhead": m / (a + c), "added_us": m - a - c,
+                                           "whole_run_rtf": whole}
+                print(f"{name:20s} {ordering:12s} plant alone {a:5.1f} + pd alone {c:4.1f}   master's steps "
+                      f"{m:5.1f}   overhead ×{m / (a + c):4.2f} ({m - a - c:+5.1f})   whole run {whole:6.3f} s/s "
+                      f"({1 / whole:5.1f}× real time)")
     out = Path("out")
     out.mkdir(exist_ok=True)
     (out / "cosim_bench.json").write_text(json.dumps(figures, indent=1) + "\n")

@@ -3,7 +3,9 @@ controller (anything that follows :class:`armrobot.controllers.Controller`).
 
 Both expose the same small interface to the master: their ports (name, causality, type,
 unit), which outputs depend directly on which inputs, `start`, `set`, `get`, `do_step`,
-state save / restore for a rollback, and `close`.
+state save / restore for a rollback, and `close`; for the step loop, `reader` and `writer`
+resolve a list of variables once and move their values through preallocated float64
+arrays (an FMU's Real variables in one call of the library's own getter / setter).
 """
 
 from __future__ import annotations
@@ -12,7 +14,8 @@ import copy
 import difflib
 import importlib
 import shutil
-from ctypes import byref, c_void_p
+from ctypes import byref, c_bool, c_double, c_uint, c_void_p
+from typing import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,6 +27,7 @@ from .system import FMU, ComponentSpec, CosimError
 REAL_TYPES = {"Real", "Float64", "Float32"}
 # String parameters of armrobot's own FMUs whose values are a fixed set (FMI has no choices for a String)
 ARMROBOT_CHOICES = {"side": ("right", "left")}
+FMI_WARNING = 1  # fmi2Warning = fmi3Warning; fmpy raises on any status above it
 CASTS = {"Real": float, "Integer": lambda x: int(round(x)), "Boolean": bool}
 
 
@@ -54,6 +58,20 @@ class Component:
     def outputs(self) -> list[str]:
         """The names of the component's outputs."""
         return [n for n, p in self.ports.items() if p.causality == "output"]
+
+    def reader(self, names: list[str], into) -> Callable[[], None]:
+        """A function, made once, that reads `names` (after :meth:`start`) into `into`, a ctypes
+        float64 array of the same length, as :meth:`get` would give them."""
+        def read() -> None:
+            into[:] = self.get(names)
+        return read
+
+    def writer(self, names: list[str], values) -> Callable[[], None]:
+        """A function, made once, that sets `names` from `values`, a ctypes float64 array of
+        the same length that the caller fills before each call, as :meth:`set` would."""
+        def write() -> None:
+            self.set(dict(zip(names, values)))
+        return write
 
 
 def load(spec: ComponentSpec, folder: Path | None = None) -> Component:
@@ -97,6 +115,7 @@ class FMUComponent(Component):
         self._plans: dict[tuple, list] = {}
         self.slave, self._instantiated = None, False
         self._unzipped = None
+        self._do_step = None
 
     # -- lifecycle ---------------------------------------------------------------
     def start(self, start_time: float) -> None:
@@ -119,6 +138,7 @@ class FMUComponent(Component):
             self._set_parameter(key, value)
         self._call("exitInitializationMode", self.slave.exitInitializationMode)
         self._refs = {n: v.valueReference for n, v in self.variables.items()}
+        self._do_step = self._raw_do_step()
 
     def _instantiate(self) -> None:
         if self.fmi3:
@@ -252,11 +272,51 @@ class FMUComponent(Component):
 
     def do_step(self, t: float, h: float) -> None:
         """One communication step; a refusal raises StepRefused with the FMU's last message."""
-        try:
-            self.slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-        except Exception:
+        if self._do_step(t, h) > FMI_WARNING:
             raise StepRefused(f"component {self.name} refused doStep at t = {t:.9g} s (step {h:g} s)"
-                              f"{self._logged()}") from None
+                              f"{self._logged()}")
+
+    # The step loop calls the FMU library's functions directly (fmpy's ctypes functions, whose
+    # argument types fmpy has declared), with arrays made once: fmpy's getReal / setReal build
+    # two ctypes arrays and a list per call and route through a logging wrapper, several µs a
+    # step. The C calls, their arguments and fmpy's status rule (worse than warning refuses)
+    # are the same.
+    def _raw_do_step(self) -> Callable[[float, float], int]:
+        """The library's doStep as t, h -> status (noSetFMUStatePriorToCurrentPoint true, as fmpy's)."""
+        function, instance = getattr(self.slave.dll, "fmi3DoStep" if self.fmi3 else "fmi2DoStep"), self.slave.component
+        if not self.fmi3:
+            return lambda t, h: function(instance, t, h, 1)
+        flags = (byref(c_bool()), byref(c_bool()), byref(c_bool()), byref(c_double()))  # ignored, as before
+        return lambda t, h: function(instance, t, h, True, *flags)
+
+    def _raw_transfer(self, verb: str, names: list[str], values) -> Callable[[], None]:
+        """One call of the library's Get / Set (`verb`) Real (FMI 3.0: Float64) of `names` to or
+        from the float64 array `values`; a refusal raises as :meth:`get` / :meth:`set` do."""
+        from fmpy.fmi1 import FMICallException
+
+        fname = f"fmi3{verb}Float64" if self.fmi3 else f"fmi2{verb}Real"
+        function, n = getattr(self.slave.dll, fname), len(names)
+        refs = (c_uint * n)(*(self._refs[v] for v in names))
+        args = (self.slave.component, refs, n, values) + ((n,) if self.fmi3 else ())
+        what = f"{'getting' if verb == 'Get' else 'setting'} {', '.join(names)}"
+
+        def transfer() -> None:
+            status = function(*args)
+            if status > FMI_WARNING:
+                raise self._refusal(what, FMICallException(fname, status))
+        return transfer
+
+    def reader(self, names: list[str], into) -> Callable[[], None]:
+        """See :meth:`Component.reader`; Real variables in one call into `into`."""
+        if not names or any(self.ports[v].type != "Real" for v in names):
+            return super().reader(names, into)
+        return self._raw_transfer("Get", names, into)
+
+    def writer(self, names: list[str], values) -> Callable[[], None]:
+        """See :meth:`Component.writer`; Real variables in one call from `values`."""
+        if not names or any(self.ports[v].type != "Real" for v in names):
+            return super().writer(names, values)
+        return self._raw_transfer("Set", names, values)
 
     def get_state(self):
         """The FMU's state (fmiGetFMUstate), for a rollback."""

@@ -27,8 +27,12 @@ naming the component, the variable and the time.
 from __future__ import annotations
 
 import math
+import time
+from ctypes import c_double
 from dataclasses import dataclass
+from operator import itemgetter
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -104,7 +108,9 @@ class Run:
         self.targets: dict[str, dict[str, list[Connection]]] = {}  # source -> destination -> connections
         for c in system.connections:
             self.targets.setdefault(c.start[0], {}).setdefault(c.end[0], []).append(c)
-        self.cache: dict[tuple[str, str], float] = {}
+        self.cache: dict[tuple[str, str], float] = {}  # the initial exchange's values
+        # wall seconds of the last simulate: "start" (instantiation, initial exchange) and "steps"
+        self.wall: dict[str, float] = {}
 
     def close(self) -> None:
         """Free every component."""
@@ -114,15 +120,9 @@ class Run:
     # -- value passing --------------------------------------------------------------
     def _read(self, name: str, t: float, variables: list[str]) -> None:
         values = self.components[name].get(variables)
+        _check_finite(name, t, variables, values)
         for v, x in zip(variables, values):
-            if not math.isfinite(x):
-                raise CosimError(f"component {name}: output {v} = {x!r} at t = {t:.9g} s")
             self.cache[name, v] = x
-
-    def _push(self, sources: list[str]) -> None:
-        for s in sources:
-            for destination, connections in self.targets.get(s, {}).items():
-                self.components[destination].set({c.end[1]: self.cache[c.start] for c in connections})
 
     def _initial_exchange(self, t: float) -> None:
         for comp, var in self.order:
@@ -159,35 +159,83 @@ class Run:
         columns = [self._recorded(r) for r in names]
         reads = {c: sorted({o for (cc, o) in columns if cc == c} | {s[1] for s in self.fed.values() if s[0] == c})
                  for c in self.components}
+        began = time.perf_counter()
         for comp in self.components.values():
             comp.start(t0)
         self._initial_exchange(t0)
-        for c in self.components:
-            self._read(c, t0, reads[c])
-        rows = [[self.cache[key] for key in columns]]
+        bus, lanes = self._lanes(reads, every, step, retry_smaller)
+        for lane in lanes:
+            lane.read()
+            _check_finite(lane.name, t0, lane.variables, lane.values)
+        # every value passed on, one row per time (float64, the bus's layout); the recorded
+        # columns are picked at the end
+        history = np.empty((n + 1, len(bus)))
+        row = np.frombuffer(bus, dtype=np.float64)
+        history[0] = row
         times = t0 + step * np.arange(n + 1)
         times[-1] = stop_time
-        last = {c: t0 for c in self.components}
         steps = range(n)
         if progress:  # no tqdm object otherwise: it would make a multiprocessing lock in a batch's worker
             from tqdm import tqdm
 
             steps = tqdm(steps, unit="step", desc="cosim", disable=None, leave=False)
+        started = time.perf_counter()
+        single_rate = all(lane.every == 1 for lane in lanes)
+        jacobi = ordering == "jacobi"
+        # a sum is finite only if every value is: one C-level pass per read; when it is not (or
+        # finite values overflowed), _check_finite names the first bad value or finds none
         for k in steps:
             t_next = t0 + (k + 1) * step
-            due = [c for c in self.components if (k + 1) % every[c] == 0]
-            for c in due:
-                self._step(c, last[c], every[c] * step, retry_smaller)
-                last[c] = t_next
-                if ordering == "gauss-seidel":
-                    self._read(c, t_next, reads[c])
-                    self._push([c])
-            if ordering == "jacobi":
-                for c in due:
-                    self._read(c, t_next, reads[c])
-                self._push(due)
-            rows.append([self.cache[key] for key in columns])
-        return Result(names, times, np.array(rows, dtype=float))
+            due = lanes if single_rate else [lane for lane in lanes if (k + 1) % lane.every == 0]
+            for lane in due:
+                lane.step(lane.last, lane.h)
+                lane.last = t_next
+                if not jacobi:
+                    lane.read()
+                    if not math.isfinite(sum(lane.values)):
+                        _check_finite(lane.name, t_next, lane.variables, lane.values)
+                    for push in lane.pushes:
+                        push()
+            if jacobi:
+                for lane in due:
+                    lane.read()
+                    if not math.isfinite(sum(lane.values)):
+                        _check_finite(lane.name, t_next, lane.variables, lane.values)
+                for lane in due:
+                    for push in lane.pushes:
+                        push()
+            history[k + 1] = row
+        index = {(lane.name, v): lane.offset + j for lane in lanes for j, v in enumerate(lane.variables)}
+        values = history[:, [index[key] for key in columns]]
+        self.wall = {"start": started - began, "steps": time.perf_counter() - started}
+        return Result(names, times, values)
+
+    def _lanes(self, reads: dict[str, list[str]], every: dict[str, int], step: float,
+               retry: bool) -> tuple:
+        """The run resolved once: one float64 bus holding every value read (component by
+        component, `reads` order), and per component its step, its reader into its part of
+        the bus and one push per destination (one set, after a gather from the bus unless
+        the values lie there in order)."""
+        bus = (c_double * sum(len(v) for v in reads.values()))()
+        lanes, offset = [], 0
+        for name, comp in self.components.items():
+            variables = reads[name]
+            values = (c_double * len(variables)).from_buffer(bus, offset * 8)
+            stepper = comp.do_step if not (retry and comp.can_rollback) else (
+                lambda t, h, name=name: self._step(name, t, h, True))
+            lanes.append(_Lane(name, variables, values, offset, comp.reader(variables, values), stepper,
+                               every[name], every[name] * step, float(self.system.start_time)))
+            offset += len(variables)
+        for lane in lanes:
+            for destination, connections in self.targets.get(lane.name, {}).items():
+                positions = [lane.variables.index(c.start[1]) for c in connections]
+                contiguous = positions == list(range(positions[0], positions[0] + len(positions)))
+                # values that lie in order in the source's part of the bus are set from there
+                inputs = (c_double * len(positions)).from_buffer(bus, (lane.offset + positions[0]) * 8) \
+                    if contiguous else (c_double * len(positions))()
+                write = self.components[destination].writer([c.end[1] for c in connections], inputs)
+                lane.pushes.append(write if contiguous else _gather(lane.values, positions, inputs, write))
+        return bus, lanes
 
     def _recorded(self, name: str) -> tuple[str, str]:
         comp, _, var = name.partition(".")
@@ -196,6 +244,42 @@ class Run:
         if self.components[comp].ports[var].causality != "output":
             raise CosimError(f"--record {name}: is not an output")
         return comp, var
+
+
+class _Lane:
+    """One component's part of a run (see :meth:`Run._lanes`)."""
+
+    __slots__ = ("name", "variables", "values", "offset", "read", "step", "every", "h", "last", "pushes")
+
+    def __init__(self, name: str, variables: list[str], values, offset: int, read: Callable[[], None],
+                 step: Callable[[float, float], None], every: int, h: float, last: float):
+        self.name, self.variables, self.values, self.offset, self.read = name, variables, values, offset, read
+        self.step, self.every, self.h, self.last = step, every, h, last  # h = every · master step (s)
+        self.pushes: list[Callable[[], None]] = []
+
+
+def _gather(source, positions: list[int], inputs, write: Callable[[], None]) -> Callable[[], None]:
+    """Copy `source[positions]` into `inputs`, then `write()` them to the destination."""
+    if len(positions) == 1:
+        (j,) = positions
+
+        def push() -> None:
+            inputs[0] = source[j]
+            write()
+    else:
+        pick = itemgetter(*positions)
+
+        def push() -> None:
+            inputs[:] = pick(source)
+            write()
+    return push
+
+
+def _check_finite(name: str, t: float, variables: list[str], values) -> None:
+    """A CosimError naming the first NaN or infinite value of `values` (outputs of `name` at t, s)."""
+    for v, x in zip(variables, values):
+        if not math.isfinite(x):
+            raise CosimError(f"component {name}: output {v} = {x!r} at t = {t:.9g} s")
 
 
 def simulate(system: System, stop_time: float | None = None, step: float | None = None,
