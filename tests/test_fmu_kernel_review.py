@@ -288,3 +288,23 @@ def test_outputs_right_after_initialisation_equal_with_the_kernel_on_and_off(fmu
             first.append(f.get(*names))
             f.fmu.freeInstance()
         assert np.array_equal(*first), key
+
+
+def test_fmpy_simulate_fmu_validated_with_the_kernel_equals_python(fmus, monkeypatch):
+    """fmpy's own master (validate=True), an input signal and a tunable start value."""
+    from fmpy import simulate_fmu
+
+    signal = np.array([(0.0, 0.2), (0.05, -0.3), (0.1, 0.1)], dtype=[("time", float), ("robot.motor1.tau", float)])
+    runs = []
+    for flag in ("1", "0"):
+        monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
+        runs.append(simulate_fmu(str(fmus["12link+active-arm"]), validate=True, stop_time=0.1, output_interval=1e-3,
+                                 input=signal, start_values={"robot.friction.enabled": True,
+                                                             "robot.motor2.friction.viscous": 0.4}))
+    native, python = runs
+    assert native.dtype.names == python.dtype.names and len(native) == 101
+    for name in native.dtype.names:
+        if name.startswith("robot.motor"):  # the motion bit for bit after the first row (see the xfail above)
+            assert np.array_equal(native[name][1:], python[name][1:]), name
+        scale = max(1.0, float(np.abs(python[name]).max()))
+        assert np.abs(native[name] - python[name]).max() <= 1e-9 * scale, name
