@@ -165,8 +165,7 @@ class Run:
         self._initial_exchange(t0)
         bus, lanes = self._lanes(reads, every, step, retry_smaller)
         for lane in lanes:
-            lane.read()
-            _check_finite(lane.name, t0, lane.variables, lane.values)
+            lane.take(t0)
         # every value passed on, one row per time (float64, the bus's layout); the recorded
         # columns are picked at the end
         history = np.empty((n + 1, len(bus)))
@@ -182,8 +181,6 @@ class Run:
         started = time.perf_counter()
         single_rate = all(lane.every == 1 for lane in lanes)
         jacobi = ordering == "jacobi"
-        # a sum is finite only if every value is: one C-level pass per read; when it is not (or
-        # finite values overflowed), _check_finite names the first bad value or finds none
         for k in steps:
             t_next = t0 + (k + 1) * step
             due = lanes if single_rate else [lane for lane in lanes if (k + 1) % lane.every == 0]
@@ -191,16 +188,12 @@ class Run:
                 lane.step(lane.last, lane.h)
                 lane.last = t_next
                 if not jacobi:
-                    lane.read()
-                    if not math.isfinite(sum(lane.values)):
-                        _check_finite(lane.name, t_next, lane.variables, lane.values)
+                    lane.take(t_next)
                     for push in lane.pushes:
                         push()
             if jacobi:
                 for lane in due:
-                    lane.read()
-                    if not math.isfinite(sum(lane.values)):
-                        _check_finite(lane.name, t_next, lane.variables, lane.values)
+                    lane.take(t_next)
                 for lane in due:
                     for push in lane.pushes:
                         push()
@@ -234,7 +227,7 @@ class Run:
                 inputs = (c_double * len(positions)).from_buffer(bus, (lane.offset + positions[0]) * 8) \
                     if contiguous else (c_double * len(positions))()
                 write = self.components[destination].writer([c.end[1] for c in connections], inputs)
-                lane.pushes.append(write if contiguous else _gather(lane.values, positions, inputs, write))
+                lane.pushes.append(write if contiguous else _gather(lane.view, positions, inputs, write))
         return bus, lanes
 
     def _recorded(self, name: str) -> tuple[str, str]:
@@ -249,13 +242,23 @@ class Run:
 class _Lane:
     """One component's part of a run (see :meth:`Run._lanes`)."""
 
-    __slots__ = ("name", "variables", "values", "offset", "read", "step", "every", "h", "last", "pushes")
+    __slots__ = ("name", "variables", "values", "view", "offset", "read", "step", "every", "h", "last", "pushes")
 
     def __init__(self, name: str, variables: list[str], values, offset: int, read: Callable[[], None],
                  step: Callable[[float, float], None], every: int, h: float, last: float):
         self.name, self.variables, self.values, self.offset, self.read = name, variables, values, offset, read
+        self.view = memoryview(values).cast("B").cast("d")  # the same float64 values, fast to iterate
         self.step, self.every, self.h, self.last = step, every, h, last  # h = every · master step (s)
         self.pushes: list[Callable[[], None]] = []
+
+    def take(self, t: float) -> None:
+        """Read the component's values at `t` (s) into the bus; a NaN or infinite one stops the run."""
+        self.read()
+        # a sum is finite only if every value is: one C-level pass over the memoryview (iterating
+        # the ctypes array costs ~1 µs); when it is not (or finite values overflowed),
+        # _check_finite names the first bad value or finds none
+        if not math.isfinite(sum(self.view)):
+            _check_finite(self.name, t, self.variables, self.values)
 
 
 def _gather(source, positions: list[int], inputs, write: Callable[[], None]) -> Callable[[], None]:
