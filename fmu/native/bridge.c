@@ -440,8 +440,8 @@ int bridge_get_values(Bridge *b, const char *kind, const unsigned *vr, size_t n,
 {
     if (n == 0)
         return STATUS_OK;
-    if (kernel_kind(b, kind, n, size))
-        return kernel_get_split(b, vr, n, values);
+    if (kernel_kind(b, kind, n, size)) /* all the kernel's (every step's case), else split */
+        return kernel_get(b->kernel, vr, n, values) ? STATUS_OK : kernel_get_split(b, vr, n, values);
     return forward_get(b, kind, vr, n, values, size);
 }
 
