@@ -282,6 +282,9 @@ class PlantUnit:
             raise UnitError(f"initialisation: {err}") from None
         self._loads, self.applied_inputs = {}, {}
         self._restart()
+        # the state as the stepper holds it: the reduced plant's is the exact map of the motor
+        # angles, not the assembly's Newton result (equal within its tolerance), as later steps
+        self.q, self.v = self.fast.state()
         self._update_outputs()
 
     # -- stepping ---------------------------------------------------------------

@@ -274,10 +274,6 @@ def test_friction_retuned_between_steps_acts_from_the_next_step_as_in_python(fmu
     assert (np.abs(native - python) <= 1e-9 * scale).all()
 
 
-@pytest.mark.xfail(strict=True, reason="fmu/unit.py PlantUnit.initialize reports the assembled q, v (Newton, to the "
-                                       "assembly tolerance) while the reduced plant, and so the kernel, starts from "
-                                       "their map of theta: dependent coordinates differ by up to 1e-10 rad until the "
-                                       "first step; fix: self.q, self.v = self.fast.state() after self._restart()")
 def test_outputs_right_after_initialisation_equal_with_the_kernel_on_and_off(fmus, monkeypatch):
     for key in ("4link", "4link+arm-left-fmi3"):
         first = []
@@ -304,7 +300,7 @@ def test_fmpy_simulate_fmu_validated_with_the_kernel_equals_python(fmus, monkeyp
     native, python = runs
     assert native.dtype.names == python.dtype.names and len(native) == 101
     for name in native.dtype.names:
-        if name.startswith("robot.motor"):  # the motion bit for bit after the first row (see the xfail above)
-            assert np.array_equal(native[name][1:], python[name][1:]), name
+        if name.startswith("robot.motor"):  # the motion bit for bit
+            assert np.array_equal(native[name], python[name]), name
         scale = max(1.0, float(np.abs(python[name]).max()))
         assert np.abs(native[name] - python[name]).max() <= 1e-9 * scale, name
