@@ -15,9 +15,9 @@ import difflib
 import importlib
 import shutil
 from ctypes import byref, c_bool, c_double, c_uint, c_void_p
-from typing import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from armrobot.controllers import base as protocol
 from armrobot.errors import ArmrobotError
@@ -219,6 +219,7 @@ class FMUComponent(Component):
             else:  # instantiation failed: there is no instance to free, only the library
                 self.slave.freeLibrary()
             self.slave, self._instantiated = None, False
+            self._do_step = None  # it holds the freed instance's pointer
         if self._unzipped:
             shutil.rmtree(self._unzipped, ignore_errors=True)
             self._unzipped = None

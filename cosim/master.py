@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 import time
-from ctypes import c_double
+from ctypes import Array, c_double
 from dataclasses import dataclass
 from operator import itemgetter
 from pathlib import Path
@@ -204,7 +204,7 @@ class Run:
         return Result(names, times, values)
 
     def _lanes(self, reads: dict[str, list[str]], every: dict[str, int], step: float,
-               retry: bool) -> tuple:
+               retry: bool) -> tuple[Array, list[_Lane]]:
         """The run resolved once: one float64 bus holding every value read (component by
         component, `reads` order), and per component its step, its reader into its part of
         the bus and one push per destination (one set, after a gather from the bus unless
