@@ -24,6 +24,7 @@ import statistics
 import tempfile
 import time
 from ctypes import c_double
+from operator import itemgetter
 from pathlib import Path
 
 from fmpy import read_model_description
@@ -59,38 +60,53 @@ def pd_alone(controller: Path) -> float:
 
 
 def bare_calls(plant: Path, controller: Path) -> float:
-    """µs per step of the master's own FMU calls (armrobot.cosim.components: doStep, one read
-    of every output, one write of the inputs, per FMU) in a plain Gauss–Seidel loop: the
-    floor of the master's steps, what it adds beyond them is its own Python."""
-    specs = [ComponentSpec("plant", str(plant), FMU), ComponentSpec("pd", str(controller), FMU)]
+    """µs per step of the master's own FMU calls (armrobot.cosim.components: per FMU one
+    doStep, one read of every output, one write of its inputs) passing the same values in a
+    hand-written Gauss–Seidel loop: the floor of the master's steps; what the master adds
+    beyond it is its own Python."""
     runs = []
     for _ in range(REPEAT):
-        components = [load(s) for s in specs]
+        p, c = (load(ComponentSpec(n, str(f), FMU)) for n, f in (("plant", plant), ("pd", controller)))
         try:
-            calls = []
-            for c in components:
-                c.start(0.0)
-                outputs, inputs = (c_double * len(c.outputs()))(), (c_double * len(c.inputs()))()
-                calls.append((c.do_step, c.reader(c.outputs(), outputs), c.writer(c.inputs(), inputs)))
+            for x in (p, c):
+                x.start(0.0)
+            p_out, c_out = sorted(p.outputs()), sorted(c.outputs())
+            p_values, c_values = (c_double * len(p_out))(), (c_double * len(c_out))()
+            p_in, c_in = (c_double * len(p.inputs()))(), (c_double * len(c.inputs()))()
+            p_read, c_read = p.reader(p_out, p_values), c.reader(c_out, c_values)
+            p_write, c_write = p.writer(p.inputs(), p_in), c.writer(c.inputs(), c_in)
+            to_c = itemgetter(*[p_out.index(n) for n in c.inputs()])  # the pd's angles and rates
+            to_p = itemgetter(*[c_out.index(n) for n in p.inputs()])  # the plant's torques
+            p_read()
+            c_in[:] = to_c(p_values)
+            c_write()
+            c_read()
+            p_in[:] = to_p(c_values)
+            p_write()
             t0 = time.perf_counter()
             for k in range(STEPS):
-                for step, read, write in calls:
-                    write()
-                    step(k * H, H)
-                    read()
+                p.do_step(k * H, H)
+                p_read()
+                c_in[:] = to_c(p_values)
+                c_write()
+                c.do_step(k * H, H)
+                c_read()
+                p_in[:] = to_p(c_values)
+                p_write()
             runs.append((time.perf_counter() - t0) / STEPS * 1e6)
         finally:
-            for c in components:
-                c.close()
+            p.close()
+            c.close()
     return statistics.median(runs)
 
 
-def through_master(plant: Path, controller: Path, ordering: str) -> tuple[float, float]:
-    """µs per step of the master's steps, and wall s per simulated s of the whole run
-    (instantiation, initial exchange, steps, freeing), plant + controller FMU."""
+def through_master(plant: Path, controller: Path, ordering: str) -> dict[str, float]:
+    """Plant + controller FMU in the master: µs per step of its steps, wall s per simulated
+    s of the whole run, and ms of the run's start (instantiation, initial exchange) and of
+    the rest (reading the FMUs' descriptions, freeing them, removing their extracted files)."""
     specs = [ComponentSpec("plant", str(plant), FMU), ComponentSpec("pd", str(controller), FMU)]
     system = System("bench", specs, wire_by_name(specs))
-    steps, whole = [], []
+    runs = []
     for _ in range(REPEAT):
         t0 = time.perf_counter()
         run = Run(system)
@@ -98,9 +114,10 @@ def through_master(plant: Path, controller: Path, ordering: str) -> tuple[float,
             run.simulate(SPAN, H, ordering)
         finally:
             run.close()
-        whole.append((time.perf_counter() - t0) / SPAN)
-        steps.append(run.wall["steps"] / STEPS * 1e6)
-    return statistics.median(steps), statistics.median(whole)
+        whole = time.perf_counter() - t0
+        runs.append({"master_steps_us": run.wall["steps"] / STEPS * 1e6, "whole_run_rtf": whole / SPAN,
+                     "start_ms": run.wall["start"] * 1e3, "rest_ms": (whole - sum(run.wall.values())) * 1e3})
+    return {key: statistics.median(r[key] for r in runs) for key in runs[0]}
 
 
 def main() -> None:
@@ -120,12 +137,13 @@ def main() -> None:
             print(f"{name:20s} plant FMU alone {a:5.1f}, + pd FMU alone {c:4.1f} = {a + c:5.1f}; the master's FMU "
                   f"calls bare {b:5.1f}")
             for ordering in ORDERINGS:
-                m, whole = through_master(plant, controller, ordering)
-                figures[name][ordering] = {"master_steps_us": m, "overhead": m / (a + c), "added_us": m - a - c,
-                                           "whole_run_rtf": whole}
+                f = through_master(plant, controller, ordering)
+                m, whole = f["master_steps_us"], f["whole_run_rtf"]
+                figures[name][ordering] = {**f, "overhead": m / (a + c), "added_us": m - a - c}
                 print(f"{'':20s} {ordering:12s} master's steps {m:5.1f}: overhead ×{m / (a + c):4.2f} "
                       f"({m - a - c:+5.1f}), {m - b:+5.1f} over its calls bare; whole run {whole:6.3f} s/s "
-                      f"({1 / whole:5.1f}× real time)")
+                      f"({1 / whole:5.1f}× real time; start {f['start_ms']:4.0f} ms, description + freeing "
+                      f"{f['rest_ms']:4.0f} ms)")
     out = Path("out")
     out.mkdir(exist_ok=True)
     (out / "cosim_bench.json").write_text(json.dumps(figures, indent=1) + "\n")
