@@ -119,11 +119,13 @@ class FMUComponent(Component):
 
     # -- lifecycle ---------------------------------------------------------------
     def start(self, start_time: float) -> None:
-        """Instantiate, set the parameters, and leave initialization mode."""
+        """Instantiate, set the parameters, and leave initialization mode (a second start, e.g. a
+        run's second simulate, first frees the previous instance and its extracted files)."""
         from fmpy import extract
         from fmpy.fmi2 import FMU2Slave
         from fmpy.fmi3 import FMU3Slave
 
+        self.close()
         self._unzipped = extract(str(self.path))
         cls = FMU3Slave if self.fmi3 else FMU2Slave
         self.slave = cls(guid=self.md.guid, unzipDirectory=self._unzipped,

@@ -6,6 +6,7 @@ bit for bit."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -125,3 +126,19 @@ def test_a_multi_rate_run_records_what_a_hand_written_loop_gives(fmus, fmi, orde
     tau = result.column("pd.robot.motor1.tau")
     assert np.array_equal(tau[1::2], tau[0:-1:2]) and not np.array_equal(tau[2::2], tau[1::2])  # held between steps
     assert np.ptp(result.column("plant.robot.motor1.phi")) > 0  # it moved
+
+
+def test_a_second_simulate_of_a_run_frees_the_first_instance_and_gives_the_same_values(fmus):
+    from armrobot.cosim.master import Run
+
+    plant, pd = fmus[2]
+    specs = [ComponentSpec("plant", str(plant), FMU), ComponentSpec("pd", str(pd), FMU)]
+    run = Run(System("s", specs, wire_by_name(specs)))
+    try:
+        first = run.simulate(0.02, H)
+        folder = run.components["plant"]._unzipped
+        second = run.simulate(0.02, H)
+        assert not Path(folder).exists()  # it was left behind, with an instance never freed
+        assert np.array_equal(first.values, second.values) and first.names == second.names
+    finally:
+        run.close()
