@@ -120,6 +120,8 @@ def write_atomically(path: Path, write, force: bool, suffix: str = "") -> None:
     existing `path` needs `force`. `suffix` ends the temporary's name (a writer that reads the
     format from it)."""
     refuse_overwrite(path, force)
+    if not path.parent.is_dir():  # a typo'd folder is refused, not created
+        raise TrialError(f"{path}: cannot write: no folder {path.parent}")
     try:
         with atomic_write(path, suffix) as temporary:
             write(temporary)
