@@ -51,6 +51,7 @@ FIT_SAMPLES, CHECK_SAMPLES = 24, 24
 RANGE_MARGIN = 0.03   # fraction of a coordinate's range kept clear at each end when sampling
 CHECK_SPEED = 2.0     # rad/s: rates of the check states are uniform in ±CHECK_SPEED
 SAMPLING_TOLERANCE = 1e-13  # assembly tolerance (m, rad) of the sampled states
+NOISE = 1e-12  # a fitted coefficient below NOISE × the largest of its kind is rounding noise: zero
 
 
 class NotReducible(ArmrobotError):
@@ -307,6 +308,11 @@ def _fit(sampler: _Sampler, samples: list[tuple[np.ndarray, np.ndarray]]) -> Red
             best = (misfit, sigma, mass)
     _, sigma, mass = best
     G = np.linalg.lstsq(_gravity_basis(theta, sigma), gravity, rcond=None)[0].T
+    # a coefficient at rounding level is a structural zero (e.g. gravity normal to the plane):
+    # written as 0, not as the fit's noise, in the equations and the flat Modelica model
+    scale = max(float(np.abs(mass).max()), float(np.abs(G).max()))
+    mass, G = (np.where(np.abs(x) < NOISE * scale, 0.0, x) for x in (mass, G))
+    S = np.where(np.abs(S) < NOISE, 0.0, S)  # rates per unit rate of θ: dimensionless, of order 1
     return ReducedEquations(
         model=sampler.description.label, coordinates=tuple(sampler.description.independent_coordinates),
         theta_ref=tuple(map(float, sampler.theta_ref)), names=tuple(plant.names), q_ref=tuple(map(float, q_ref)),
