@@ -40,6 +40,9 @@ ARM_OPTIONS = ("none", "passive", "active")
 HERE = Path(__file__).resolve().parent
 CONFIG_FILE = "armrobot_fmu.txt"  # read by the binary (fmu/native/bridge.c): module=, libpython=, home=
 RUNTIME_PACKAGES = ("models", "plant", "data", "controllers", "fmu")
+# armrobot's own top-level modules the runtime does not take: the layers above it (every other
+# one goes along, e.g. errors.py and names.py, which the runtime packages import)
+NOT_RUNTIME = ("cli.py", "api.py")
 
 
 def _renamed(code: str, package: str) -> str:
@@ -54,8 +57,9 @@ def _runtime(package: str):
     a package name of this build's own: FMUs of other builds in the same process keep their
     own code (and their own folders)."""
     root = Path(armrobot.__file__).resolve().parent
-    for f in ("__init__.py", "errors.py"):
-        yield f, _renamed((root / f).read_text(), package)
+    for f in sorted(root.glob("*.py")):
+        if f.name not in NOT_RUNTIME:
+            yield f.name, _renamed(f.read_text(), package)
     for name in RUNTIME_PACKAGES:
         source = Path(importlib.import_module(f"armrobot.{name}").__file__).resolve().parent
         for f in sorted(source.rglob("*")):
