@@ -295,22 +295,28 @@ def cmd_build_fmu(args) -> int:
 
 
 def cmd_draw(args) -> int:
-    from armrobot.models.drawing import draw
+    from armrobot.errors import refuse_overwrite, write_file
+    from armrobot.models.drawing import check_format, draw
     from armrobot.plant.assembly import Assembler
 
+    check_format(args.out)  # before the model is built and drawn
+    refuse_overwrite(args.out, args.force)
     desc = _model(args)
     plant = _plant(desc)
     assembler = Assembler(plant, desc.independent_coordinates)
     q, _ = assembler.positions(plant.default_coordinates()[assembler.prescribed])
-    draw(desc, dict(zip(plant.names, q)), args.out, args.force)
+    write_file(args.out, lambda tmp: draw(desc, dict(zip(plant.names, q)), tmp, force=True), args.force,
+               args.out.suffix)  # matplotlib tells the format by the temporary's extension
     print(f"wrote {args.out}")
     return 0
 
 
 def cmd_describe(args) -> int:
+    from armrobot.errors import write_file
     from armrobot.models import save
 
-    save(_model(args), args.out, args.force)
+    desc = _model(args)
+    write_file(args.out, lambda tmp: save(desc, tmp, force=True), args.force)
     print(f"wrote {args.out}")
     return 0
 
@@ -336,10 +342,14 @@ def cmd_export_osim(args) -> int:
 
 
 def cmd_import_osim(args) -> int:
+    from armrobot.errors import refuse_overwrite, write_file
     from armrobot.export.opensim_import import import_osim
+    from armrobot.models import save
 
+    refuse_overwrite(args.out, args.force)  # before OpenSim reads the model
     like = _model(args) if args.model else None  # the model the file was exported from
-    desc = import_osim(args.osim, args.out, args.force, like)
+    desc = import_osim(args.osim, None, False, like)
+    write_file(args.out, lambda tmp: save(desc, tmp, force=True), args.force)
     print(f"wrote {args.out} ({desc.name}: {len(desc.bodies)} bodies, {len(desc.joints)} joints, "
           f"{len(desc.constraints)} loop constraints, {len(desc.actuators)} actuators)")
     return 0
@@ -384,6 +394,7 @@ def cmd_params(args) -> int:
     """Write (or print) a robot's full parameter set with units, ranges and descriptions."""
     import json
 
+    from armrobot.errors import write_file
     from armrobot.models import library
     from armrobot.models.robots import params as P
 
@@ -392,7 +403,7 @@ def cmd_params(args) -> int:
     if args.out is None:
         print(json.dumps(data, indent=1))
         return 0
-    P.write(args.out, data, args.force)
+    write_file(args.out, lambda tmp: P.write(tmp, data, force=True), args.force)
     print(f"wrote {args.out}: the {count} parameters of {args.model} with units, ranges and descriptions; "
           f"edit it (or keep only what you change) and pass it with --params")
     return 0

@@ -2,8 +2,9 @@
 
 Each error carries a one-line message that names the file, field, channel,
 sample or constraint at fault; the CLI prints it and exits with status 2.
-:func:`refuse_overwrite` and :func:`atomic_write` are the file rules of every writer: a
-user's file is replaced only with ``--force``, and only by a complete one.
+:func:`refuse_overwrite` and :func:`atomic_write` (together: :func:`write_file`) are the
+file rules of every writer: a user's file is replaced only with ``--force``, and only by a
+complete one; missing folders are created; a failure to write is one line naming the file.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 
@@ -35,6 +36,10 @@ class OutputExistsError(ArmrobotError):
     """An output file exists and overwriting it was not requested."""
 
 
+class OutputError(ArmrobotError):
+    """An output cannot be written: no permission, a file where a folder should be, a full disk."""
+
+
 def refuse_overwrite(path, force: bool) -> None:
     """Raise OutputExistsError if `path` is a folder, or an existing file and not `force`."""
     if path.is_dir():
@@ -48,20 +53,52 @@ def atomic_write(path: str | Path, suffix: str = "") -> Iterator[Path]:
     """A temporary file beside `path` (same folder, so the rename is atomic) for the block to
     write; when the block ends without error it gets the user's umask permissions (a
     temporary file is private) and replaces `path`, else it is removed and `path` is left as
-    it was. `path`'s folder is created if needed; refusing an existing `path` is the
-    caller's (:func:`refuse_overwrite`). The temporary's name ends with `suffix` (for writers
-    that tell the format by the extension)."""
+    it was. `path`'s missing folders are created; a failure of its own (the folder, the
+    temporary, the rename) is one :class:`OutputError` line naming `path`; refusing an existing
+    `path` is the caller's (:func:`refuse_overwrite`). The temporary's name ends with `suffix`
+    (for writers that tell the format by the extension)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
-    os.close(handle)
+    with writing(path):
+        make_folder(path)
+        handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+        os.close(handle)
     temporary = Path(name)
     try:
         yield temporary
-        temporary.chmod(0o666 & ~_umask())
-        temporary.replace(path)  # the complete file or none: nothing half-written under the user's name
+        with writing(path):
+            temporary.chmod(0o666 & ~_umask())
+            temporary.replace(path)  # the complete file or none: nothing half-written under the user's name
     finally:
         temporary.unlink(missing_ok=True)
+
+
+def write_file(path: str | Path, write: Callable[[Path], object], force: bool = False, suffix: str = "") -> Path:
+    """Write `path` through `write(temporary)` (:func:`atomic_write`): an existing `path` needs
+    `force` (:func:`refuse_overwrite`), its missing folders are created, and a failure to write
+    (an OSError of `write` too) is one :class:`OutputError` line naming `path`; returns `path`."""
+    path = Path(path)
+    refuse_overwrite(path, force)
+    with atomic_write(path, suffix) as temporary, writing(path):
+        write(temporary)
+    return path
+
+
+def make_folder(path: Path) -> None:
+    """Create the missing folders above file `path`; a file in their place is named in one line."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        blocking = next((p for p in path.parents if p.exists()), path.parent)
+        raise OutputError(f"{path}: cannot write: {blocking} is a file, not a folder") from None
+
+
+@contextlib.contextmanager
+def writing(path: Path) -> Iterator[None]:
+    """Turn an OSError of the block (writing `path`) into one OutputError line naming `path`."""
+    try:
+        yield
+    except OSError as e:
+        raise OutputError(f"{path}: cannot write: {e.strerror or e}") from None
 
 
 def _umask() -> int:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import TrialError, atomic_write, refuse_overwrite
+from armrobot.errors import TrialError, write_file
 
 SIDES = {"right": "Right", "left": "Left"}
 
@@ -115,18 +115,12 @@ def numeric_rows(source, rows, width: int) -> np.ndarray:
 
 
 def write_atomically(path: Path, write, force: bool, suffix: str = "") -> None:
-    """Write through `write(temporary)` then move it onto `path` (:func:`armrobot.errors.atomic_write`),
+    """Write through `write(temporary)` then move it onto `path` (:func:`armrobot.errors.write_file`),
     so a failed write leaves whatever was at `path` untouched and no temporary behind; an
-    existing `path` needs `force`. `suffix` ends the temporary's name (a writer that reads the
-    format from it)."""
-    refuse_overwrite(path, force)
-    if not path.parent.is_dir():  # a typo'd folder is refused, not created
-        raise TrialError(f"{path}: cannot write: no folder {path.parent}")
-    try:
-        with atomic_write(path, suffix) as temporary:
-            write(temporary)
-    except OSError as e:
-        raise TrialError(f"{path}: cannot write: {e.strerror}") from None
+    existing `path` needs `force`, missing folders are created (as for every output) and a
+    failure to write is one line naming `path`. `suffix` ends the temporary's name (a writer
+    that reads the format from it)."""
+    write_file(path, write, force, suffix)
 
 
 def unit_of(name: str) -> str:

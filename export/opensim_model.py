@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import refuse_overwrite
+from armrobot.errors import atomic_write, refuse_overwrite, writing
 from armrobot.models.constraints import CoordinateCoupler
 from armrobot.models.description import ModelDescription
 from armrobot.models.forces import JointFriction, PassiveMoment
@@ -293,9 +293,15 @@ def export_osim(desc: ModelDescription, out: str | Path, force: bool = False) ->
         model.initSystem()  # OpenSim checks the model (names, connections) before it is written
     except RuntimeError as e:
         raise ExportError(f"model {desc.name!r}: OpenSim refuses the model: {opensim_message(e)}") from None
-    if not model.printToXML(str(out)):
-        raise ExportError(f"{out}: OpenSim could not write the model")
-    exact_coupler_coefficients(out, model)
+    # OpenSim writes the file itself: into a temporary beside `out` (its folders created), renamed when complete
+    with atomic_write(out, ".osim") as partial, writing(out):
+        try:
+            written = model.printToXML(str(partial))
+        except RuntimeError:  # Simbody's Xml::writeToFile: a multi-line exception, no reason given
+            written = False
+        if not written:
+            raise ExportError(f"{out}: cannot write: OpenSim could not write the model to {out.parent}")
+        exact_coupler_coefficients(partial, model)
     return out
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import refuse_overwrite
+from armrobot.errors import ArmrobotError, refuse_overwrite
 
 from .description import ModelDescription
 from .interfaces import GROUND
@@ -67,6 +67,16 @@ def place_labels(ax, labels: list[Label], taken: list | None = None) -> list[tup
     return out
 
 
+def check_format(path: str | Path) -> None:
+    """Refuse a file name whose extension is no image format matplotlib writes (before drawing)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = sorted(FigureCanvasBase.get_supported_filetypes())
+    if Path(path).suffix.lower().lstrip(".") not in formats:
+        raise ArmrobotError(f"{path}: not an image file name; give one of .{', .'.join(formats)} "
+                            f"(e.g. linkage.png)")
+
+
 def draw(desc: ModelDescription, values: dict[str, float], path: str | Path, force: bool = False,
          title: str | None = None, ghost: dict[str, float] | None = None) -> list[tuple[str, tuple[float, ...]]]:
     """Write a PNG top view of `desc` at coordinate `values` (rad, m) to `path`;
@@ -78,6 +88,7 @@ def draw(desc: ModelDescription, values: dict[str, float], path: str | Path, for
     import matplotlib.pyplot as plt
 
     path = Path(path)
+    check_format(path)
     refuse_overwrite(path, force)
     poses = body_poses(desc, values)
     labels: list[Label] = []  # placed last, once the layout is fixed

@@ -153,8 +153,11 @@ def test_bad_arguments_give_one_line_errors(tmp_path, capsys):
         err = _one_line_error(capsys, ["inverse", "--model", "kinarm-exo-4link", "--trial", str(trial),
                                        "--out", str(tmp_path / "o.csv"), *extra])
         assert "cut-off" in err
-    assert "cannot write" in _one_line_error(capsys, ["inverse", "--model", "kinarm-exo-4link", "--trial", str(trial),
-                                                      "--out", str(tmp_path / "no" / "o.csv")])
+    assert main(["inverse", "--model", "kinarm-exo-4link", "--trial", str(trial),  # a missing folder is created
+                 "--out", str(tmp_path / "new" / "o.csv")]) == 0 and (tmp_path / "new" / "o.csv").is_file()
+    capsys.readouterr()
+    assert "cannot write: " + str(trial) + " is a file" in _one_line_error(
+        capsys, ["inverse", "--model", "kinarm-exo-4link", "--trial", str(trial), "--out", str(trial / "o.csv")])
     assert "is a folder" in _one_line_error(capsys, ["inverse", "--model", "kinarm-exo-4link", "--trial", str(trial),
                                                      "--out", str(tmp_path), "--force"])
     assert "the arm alone" in _one_line_error(capsys, ["roundtrip", "--model", "arm"])
