@@ -82,3 +82,11 @@ def test_export_osim_creates_the_folder_and_keeps_a_file_on_failure(tmp_path, ca
     back = tmp_path / "again" / "b.json"
     monkeypatch.undo()
     assert main(["import-osim", str(out), "--out", str(back)]) == 0 and json.loads(back.read_text())["bodies"]
+
+
+@pytest.mark.parametrize("flat", [[], ["--flat"]])
+def test_export_modelica_below_a_file_is_one_line(tmp_path, capsys, flat):
+    blocking = tmp_path / "afile"
+    blocking.write_text("mine")
+    err = _one_line_error(capsys, ["export-modelica", "kinarm-exo-4link", *flat, "--out", str(blocking / "pkg")])
+    assert f"{blocking / 'pkg'}: cannot write" in err and blocking.read_text() == "mine"
