@@ -8,13 +8,14 @@ same rule (``numpy.interp``) in the Python controllers and the controller FMUs' 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from armrobot.data import csvfile
 from armrobot.data.files import read_trial
+from armrobot.data.trial import check_samples
 from armrobot.errors import ArmrobotError
 from armrobot.plant.motion import DEFAULT_CUTOFF_HZ, differentiate
 
@@ -24,19 +25,22 @@ KINARM_ANGLES = {"motor1": "L1Ang", "motor2": "L2Ang"}
 
 @dataclass(frozen=True)
 class Table:
-    """Times (s) and columns by variable name, equally long."""
+    """Times (s) and columns by variable name, equally long; `source` (the file it was read
+    from, or a label) starts its messages."""
 
     times: np.ndarray
     columns: dict[str, np.ndarray]
+    source: str = field(default="controller table", compare=False)
 
     def __post_init__(self) -> None:
         t = np.asarray(self.times, dtype=float)
         if t.ndim != 1 or t.size < 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
-            raise ArmrobotError("controller table: times must be finite and strictly increasing")
+            raise ArmrobotError(f"{self.source}: times must be finite and strictly increasing")
         for name, values in self.columns.items():
             v = np.asarray(values, dtype=float)
-            if v.shape != t.shape or not np.all(np.isfinite(v)):
-                raise ArmrobotError(f"controller table: column {name!r} must have {t.size} finite samples")
+            if v.shape != t.shape:
+                raise ArmrobotError(f"{self.source}: column {name!r} must have {t.size} samples, has {v.size}")
+            check_samples(self.source, name, v, t)
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "columns", {k: np.asarray(v, dtype=float) for k, v in self.columns.items()})
 
@@ -69,7 +73,7 @@ def reference_from_trial(path: str | Path, feedforward: str | Path | None = None
             if name not in torques.columns:
                 raise ArmrobotError(f"{feedforward}: no {m}_torque column for the feedforward")
             columns[name] = np.interp(trial.time, torques.times, torques.columns[name])
-    return Table(trial.time, columns)
+    return Table(trial.time, columns, str(path))
 
 
 def minimum_jerk_reference(start: tuple[float, float], goal: tuple[float, float], duration: float = 1.0,
@@ -109,6 +113,9 @@ def torque_table(path: str | Path) -> Table:
             columns[f"robot.{name[:-len('_torque')]}.tau"] = values
         elif name.startswith("arm.") and name.endswith(".torque"):
             columns[name[:-len(".torque")] + ".tau"] = values
+        else:
+            continue
+        check_samples(str(path), name, np.asarray(values, dtype=float), trial.time)  # the file's own column name
     if not columns:
         raise ArmrobotError(f"{path}: no torque columns (motor1_torque, …, arm.<coordinate>.torque or ….tau)")
-    return Table(trial.time, columns)
+    return Table(trial.time, columns, str(path))

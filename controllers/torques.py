@@ -52,7 +52,8 @@ class TorqueReplay:
         self.outputs = tuple(outputs) if outputs else tuple(n for n in table.columns if n.endswith(".tau"))
         missing = [n for n in self.outputs if n not in table.columns]
         if missing:
-            raise ArmrobotError(f"torque table has no column {missing[0]!r} (it has {', '.join(table.columns)})")
+            raise ArmrobotError(f"{table.source}: no torque column {missing[0]!r} for the outputs (it has "
+                                f"{', '.join(table.columns)})")
         self.parameters: dict[str, float] = {"delay": float(delay)}
 
     def gain(self, name: str) -> float:

@@ -44,6 +44,8 @@ def coupled(robot: str, side: str = "right", parameters: str | Path | dict | Non
     parameters, fits = robot_parameters(robot, parameters)
     fit = fits if fit is None else fit
     fitted = module.fit(parameters, lengths["upper_arm"], lengths["forearm"] + lengths["hand"])
+    if fit:
+        _check_fit(robot, subject or Subject(), fitted)
     unfitted = {} if fit else {k: {"given": parameters[k], "subject": fitted[k]} for k in module.FITTED
                                if parameters[k] != fitted[k]}
     if fit:
@@ -55,6 +57,23 @@ def coupled(robot: str, side: str = "right", parameters: str | Path | dict | Non
     if not unfitted:
         return desc
     return replace(desc, metadata={**desc.metadata, "coupling": {**desc.metadata["coupling"], "unfitted": unfitted}})
+
+
+def _check_fit(robot: str, subject: Subject, fitted: dict) -> None:
+    """Refuse a subject whose arm lengths (m) the robot cannot be fitted to, naming the subject
+    and its options: the robot's own range check would blame the robot's parameter."""
+    module = ROBOTS[robot]
+    measured = dict(subject.lengths)
+    parts = (("upper arm", ("upper_arm",), "--upper-arm"), ("forearm + hand", ("forearm", "hand"), "--forearm / --hand"))
+    for name, (what, segments, options) in zip(module.FITTED, parts):
+        spec, value = module.SPECS[name], fitted[name]
+        if not spec.low <= value <= spec.high:
+            is_measured = all(s in measured for s in segments)
+            origin, change = (("measured", f"change {options}") if is_measured else
+                              (f"from --height {subject.height:g} m", f"change --height or give the measured {options}"))
+            raise DescriptionError(
+                f"subject: its {what}, {value:.3g} m ({origin}), is too {'short' if value < spec.low else 'long'} "
+                f"for {robot}, whose {name} is fitted to it (allowed {spec.range_text()}); {change}")
 
 
 def robot_parameters(robot: str, parameters: str | Path | dict | None) -> tuple[P.ParameterSet, bool]:

@@ -19,7 +19,6 @@ friction on the motors (N·m·s/rad, N·m). Each point × trial is one job of
 from __future__ import annotations
 
 import csv
-import difflib
 import itertools
 import json
 import math
@@ -30,6 +29,7 @@ from armrobot.errors import ArmrobotError, refuse_overwrite
 from armrobot.models.arms.anthropometry import Subject
 from armrobot.models.description import ModelDescription, read_json_object
 from armrobot.models.forces import JointFriction
+from armrobot.names import did_you_mean
 
 from . import batch
 from .verification import TrialResult, evaluate
@@ -161,8 +161,7 @@ def _check_robot_names(where: str, grid: dict, model: str, robot: str) -> None:
     for name in grid:
         part, _, rest = name.partition(".")
         if part == "robot" and rest not in known:
-            close = difflib.get_close_matches(rest, sorted(known), n=3)
-            hint = f"; did you mean {', '.join('robot.' + c for c in close)}?" if close else ""
+            hint = did_you_mean(rest, known, "robot.")
             raise ArmrobotError(f"{where}: grid {name!r}: {rest!r} is not a parameter of {' or '.join(robots)} "
                                 f"(`armrobot params {robots[0]}` lists them){hint}")
 

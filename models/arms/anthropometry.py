@@ -47,6 +47,7 @@ DE_LEVA_1996 = {
     },
 }
 SEGMENTS = ("upper_arm", "forearm", "hand")
+LIMITS = {"height": 3.0, "mass": 400.0}  # m, kg: exclusive upper bounds of a subject (the lower is 0)
 
 
 @dataclass(frozen=True)
@@ -72,9 +73,11 @@ class Subject:
     def __post_init__(self) -> None:
         if self.sex not in DE_LEVA_1996:
             raise DescriptionError(f"subject: sex must be one of {sorted(DE_LEVA_1996)}, got {self.sex!r}")
-        for name, value in (("height", self.height), ("mass", self.mass)):
-            if not (isinstance(value, (int, float)) and 0 < value < (3.0 if name == "height" else 400.0)):
-                raise DescriptionError(f"subject: {name} out of range: {value!r}")
+        for name, value, unit in (("height", self.height, "m"), ("mass", self.mass, "kg")):
+            high = LIMITS[name]
+            if not (isinstance(value, (int, float)) and 0 < value < high):
+                raise DescriptionError(f"subject: {name} {value!r} {unit} is outside its range 0 < {name} < {high:g} "
+                                       f"{unit} (--{name})")
         for seg, value in self.lengths:
             if seg not in SEGMENTS:
                 raise DescriptionError(f"subject: unknown segment {seg!r} (known: {', '.join(SEGMENTS)})")

@@ -123,7 +123,7 @@ def _check_geometry(p: dict, where: str, ground: dict[str, tuple[float, float]])
 
 def build(parameters: str | Path | dict | None = None) -> ModelDescription:
     """The right-side detailed description from a parameter set (file or dict; None: bundled)."""
-    p, where = P.read_for_builder(parameters, DEFAULT_PARAMETERS, SPECS)
+    p, where = P.read_for_builder(parameters, DEFAULT_PARAMETERS, SPECS, NAME)
     l1, A_e = p["upper_arm_length"], p["elbow_crank_angle"]
     S = (0.0, 0.0)
     M1, PU = (p["motor1_x"], p["motor1_y"]), (p["idler_u_x"], p["idler_u_y"])

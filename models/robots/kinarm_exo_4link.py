@@ -88,7 +88,7 @@ def _check_dead_centre(angle: float, where: str) -> None:
 
 def build(parameters: str | Path | dict | None = None) -> ModelDescription:
     """The right-side 4-link description from a Kinarm parameter set (file or dict; None: bundled)."""
-    p, where = P.read_for_builder(parameters, DEFAULT_PARAMETERS, SPECS)
+    p, where = P.read_for_builder(parameters, DEFAULT_PARAMETERS, SPECS, NAME)
     A, r, l1 = p["L2_L5_ANGLE"], p["L3_L"], p["L1"]
     _check_dead_centre(A, where)
 

@@ -17,6 +17,7 @@ from importlib import resources
 from pathlib import Path
 
 from armrobot.errors import DescriptionError, refuse_overwrite
+from armrobot.names import did_you_mean
 
 from ..description import read_json_object
 
@@ -75,14 +76,27 @@ def merged(source: str | Path | dict | None, default_file: str) -> tuple[Paramet
     return ParameterSet({**base, **given}, given.source), changed
 
 
-def read(source: str | Path | dict, specs: dict[str, Spec]) -> dict[str, float]:
-    """A complete, checked parameter set (floats in SI units) from `source` (file or dict)."""
+def _unknown(where: str, unknown: list[str], specs: dict[str, Spec], model: str) -> DescriptionError:
+    """The error for parameter names `specs` lacks: a sweep's ``robot.<name>`` spelling is
+    pointed to the plain name, a misspelt name gets the closest ones, and the model is named."""
+    of = f" of {model}" if model else ""
+    swept = [n for n in unknown if n.startswith("robot.") and n[len("robot."):] in specs]
+    if swept:
+        plain = swept[0][len("robot."):]
+        return DescriptionError(f"{where}: unknown parameter {swept[0]!r}{of}: --params takes the robot's own names "
+                                f"({plain!r}); the 'robot.{plain}' spelling is for sweep grids")
+    return DescriptionError(f"{where}: unknown parameter(s) {unknown}{of}{did_you_mean(unknown[0], specs)} "
+                            f"(`armrobot params {model or 'MODEL'}` lists the {len(specs)} it takes)")
+
+
+def read(source: str | Path | dict, specs: dict[str, Spec], model: str = "") -> dict[str, float]:
+    """A complete, checked parameter set (floats in SI units) from `source` (file or dict) for
+    the builder of `model` (its name, for messages)."""
     values = load(source)
     where = values.source
     unknown = sorted(set(values) - set(specs))
     if unknown:
-        raise DescriptionError(f"{where}: unknown parameter(s) {unknown}; "
-                               f"`armrobot params MODEL` lists the {len(specs)} this model takes")
+        raise _unknown(where, unknown, specs, model)
     missing = [k for k in specs if k not in values]
     if missing:
         shown = ", ".join(missing[:5]) + (f" and {len(missing) - 5} more" if len(missing) > 5 else "")
@@ -100,11 +114,12 @@ def read(source: str | Path | dict, specs: dict[str, Spec]) -> dict[str, float]:
 
 
 def read_for_builder(parameters: str | Path | dict | None, default_file: str,
-                     specs: dict[str, Spec]) -> tuple[dict[str, float], str]:
-    """A builder's checked set (None: its bundled `default_file`) and the source its construction checks name."""
+                     specs: dict[str, Spec], model: str = "") -> tuple[dict[str, float], str]:
+    """A builder's checked set (None: its bundled `default_file`) and the source its construction
+    checks name; `model` is the builder's model name, for messages."""
     if parameters is None:
-        return read(merged(None, default_file)[0], specs), default_file
-    return read(parameters, specs), source_of(parameters)
+        return read(merged(None, default_file)[0], specs, model), default_file
+    return read(parameters, specs, model), source_of(parameters)
 
 
 def template(values: dict[str, float], specs: dict[str, Spec], comment: str) -> dict:
