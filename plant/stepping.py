@@ -167,6 +167,7 @@ class SteppingPlant:
         self.settings = self._settings()
         self.time = 0.0
         self._initialized = False
+        self._map: tuple[np.ndarray, np.ndarray] | None = None  # restart's acceleration map: (its pose, G)
 
     # -- construction ----------------------------------------------------------
     def _build(self) -> None:
@@ -334,7 +335,7 @@ class SteppingPlant:
 
     def _acceleration_map(self, q: np.ndarray) -> np.ndarray:
         """G (fast accelerations per unit load, one column per actuator) at q, refreshed when stale."""
-        cached = getattr(self, "_map", None)
+        cached = self._map
         if cached is not None and np.abs(q - cached[0]).max() <= self.ACCELERATION_MAP_REFRESH:
             return cached[1]
         M, C = self._mass_and_constraints()
@@ -344,6 +345,24 @@ class SteppingPlant:
         G = _saddle_solve(M, C, B, np.zeros((C.shape[0], B.shape[1])))[: self.n]
         self._map = (q.copy(), G)
         return G
+
+    def memory(self) -> dict | None:
+        """What the coming steps depend on besides the state (time, q, q', q'' and the loads): the
+        acceleration map of :meth:`restart` (G, accelerations per unit load) and the pose it was
+        computed at (rad, m), or None before the first. A state saved to resume from exactly (an FMU
+        state) holds it: resumed with the map of a later pose, the same steps end elsewhere (~1e-7
+        rad after 2 s)."""
+        if self._map is None:
+            return None
+        return {"q": self._map[0].tolist(), "G": self._map[1].tolist()}
+
+    def set_memory(self, memory: dict | None) -> None:
+        """Take back :meth:`memory`'s result (None: no map yet, the next restart computes it)."""
+        if memory is None:
+            self._map = None
+            return
+        G = np.array(memory["G"], dtype=float).reshape(self.n, len(self.loads))
+        self._map = (np.array(memory["q"], dtype=float), G)
 
     def state(self, accelerations: bool = False) -> tuple[np.ndarray, ...]:
         """The current full coordinates (rad, m) and rates, and with `accelerations` the accelerations."""
