@@ -17,7 +17,9 @@ when that side is a tree hanging from ground that only the weld closes, with exa
 free coordinates on the path to the welded body: then its six joint equations fix the six
 wrench components. Otherwise the wrench stays a Python output (read through the slave).
 
-Set ``ARMROBOT_FMU_KERNEL=0`` in the importer's environment to run every call in Python.
+Set ``ARMROBOT_FMU_KERNEL=0`` (or false, no, off, in any case) in the importer's environment
+to run every call in Python; 1, true, yes, on or no variable: the kernel runs; any other value
+leaves it on, and each instance logs a warning naming it (:func:`setting`).
 """
 
 from __future__ import annotations
@@ -46,9 +48,24 @@ FIXED, TURN, SLIDE = 0, 1, 2
 WELD = "interaction"  # the weld whose wrench the unit outputs
 
 
+OFF, ON = ("0", "false", "no", "off"), ("1", "true", "yes", "on")  # ENVIRONMENT's values, any case
+
+
+def setting() -> tuple[bool, str]:
+    """Whether the native kernel may run, from the environment variable ARMROBOT_FMU_KERNEL (unset:
+    on), and a warning for a value that is neither :data:`ON` nor :data:`OFF` (then on), else ''."""
+    raw = os.environ.get(ENVIRONMENT)
+    if raw is None or raw.strip().lower() in ON:
+        return True, ""
+    if raw.strip().lower() in OFF:
+        return False, ""
+    return True, (f"{ENVIRONMENT}={raw!r} is neither on ({', '.join(ON)}) nor off ({', '.join(OFF)}, any case): "
+                  "the native kernel stays on")
+
+
 def enabled() -> bool:
-    """Whether the native kernel may run (environment variable ARMROBOT_FMU_KERNEL not '0')."""
-    return os.environ.get(ENVIRONMENT, "1") != "0"
+    """Whether the native kernel may run (:func:`setting`)."""
+    return setting()[0]
 
 
 @dataclass

@@ -73,6 +73,11 @@ class Slave:
         self._kernel_on = False
         self._info(f"instance {instance_name!r} of {self.unit.build['robot']} (arm {self.unit.build['arm']}), "
                    f"Python {sys.version.split()[0]}")
+        from .kernel import setting
+
+        warning = setting()[1]  # a value of ARMROBOT_FMU_KERNEL it does not know: said once, here
+        if warning:
+            self.log.append((WARNING, "logStatusWarning", f"armrobot FMU: {warning}"))
 
     # -- logging -------------------------------------------------------------------
     def _error(self, message: str) -> tuple[int, bytes]:
