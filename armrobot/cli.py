@@ -229,7 +229,6 @@ def cmd_verify(args) -> int:
     if earlier and not args.force:
         raise ArmrobotError(f"{out}: holds results of an earlier run (e.g. {earlier[0].name}); use --force to overwrite")
     targets = [out / n for n in ("trials.csv", "summary.json")]
-    out.mkdir(parents=True, exist_ok=True)
     jobs = [(str(f), args.model, args.as_condition, conditions, args.side, args.robot, args.plant) for f in files]
     print(report.setup_line(args.robot, args.model, args.plant, args.via_fmu))
     bar = dict(total=len(jobs), unit="trial", desc="verify", disable=None)
@@ -239,6 +238,11 @@ def cmd_verify(args) -> int:
     results = [r for r in results if r is not None]
     failed = [r for r in results if r.error]
     good = [r for r in results if not r.error]
+    if not good:  # nothing to report: an earlier run's results in --out stay as they are
+        for r in failed:
+            print(f"armrobot: error: {r.error}", file=sys.stderr)
+        raise ArmrobotError(_nothing_evaluated(len(files), len(failed), conditions, out))
+    out.mkdir(parents=True, exist_ok=True)
     summary = summarise(good)
     print()
     for section in ("verification", "validation"):
@@ -263,6 +267,13 @@ def cmd_verify(args) -> int:
     for r in failed:
         print(f"armrobot: error: {r.error}", file=sys.stderr)
     return 2 if failed else 0
+
+
+def _nothing_evaluated(files: int, failed: int, conditions: tuple[int, ...], out: Path) -> str:
+    """The one line of a verify run in which no trial was evaluated: why, and that `out` was not written."""
+    why = (f"all {failed} trial(s) of condition(s) {','.join(map(str, conditions))} failed (above)" if failed else
+           f"none of the {files} trial file(s) is of condition(s) {','.join(map(str, conditions))} (--conditions)")
+    return f"no trial evaluated: {why}; nothing written to {out}"
 
 
 def cmd_generate_data(args) -> int:

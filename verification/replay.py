@@ -232,7 +232,9 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
            dask: str | None = None) -> int:
     """The ``replay`` command: every trial (on `processes` local processes or the Dask scheduler
     `dask`, :func:`.batch.run`), then trials.csv, summary.json and the figures in `out`.
-    A trial that fails is reported by name and the others are finished (exit status 2)."""
+    A trial that fails is reported by name and the others are finished (exit status 2); when
+    none succeeds, nothing is written (an earlier replay's results are kept) and ArmrobotError
+    says so."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ArmrobotError(f"--out {out}: is a file, not a folder")
@@ -252,6 +254,10 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
                      lambda xs: tqdm(xs, total=len(jobs), unit="trial", desc="replay", disable=None))
     results = [r for r in done if r.error is None]
     failed = [r.error for r in done if r.error is not None]
+    if not results:  # nothing to report: an earlier replay's results in `out` stay as they are
+        for message in failed:
+            print(f"armrobot: error: {message}", file=sys.stderr)
+        raise ArmrobotError(f"no trial replayed: all {len(failed)} failed; nothing written to {out}")
     out.mkdir(parents=True, exist_ok=True)
     summary = summarise(results)
     write_trials_csv(out / "trials.csv", results, METRICS)
