@@ -39,6 +39,36 @@ def _candidates() -> list[tuple[float, float]]:
             for a in np.radians([45, -45, 135, -135, 0, 180, 90, -90])]
 
 
+def _annotate(ax, label: Label, dx: float, dy: float, renderer):
+    """`label` annotated at offset (dx, dy) points from its point, with a leader line when
+    that is beyond a marker's size; also its text box (pixels, padded)."""
+    ann = ax.annotate(label.text, label.at, xytext=(dx, dy), textcoords="offset points", zorder=8,
+                      ha="left" if dx > 0.5 else "right" if dx < -0.5 else "center",
+                      va="bottom" if dy > 0.5 else "top" if dy < -0.5 else "center",
+                      arrowprops=dict(arrowstyle="-", lw=0.5, color="0.4") if math.hypot(dx, dy) > 10 else None,
+                      **label.style)
+    return ann, ann.get_window_extent(renderer).padded(1.5)
+
+
+def _legend_clear_of(ax, handles: list, points: np.ndarray, margin: float):
+    """The legend in the corner of the axes (upper left first) that hides the fewest of
+    `points` (display pixels: markers and label points, e.g. a left arm's hand under the
+    upper-left corner), within `margin` pixels."""
+    renderer = ax.figure.canvas.get_renderer()
+    hidden = {}
+    for loc in ("upper left", "upper right", "lower left", "lower right"):
+        box = ax.legend(handles=handles, loc=loc, fontsize=8).get_window_extent(renderer).padded(margin)
+        hidden[loc] = sum(bool(box.contains(x, y)) for x, y in points)
+    return ax.legend(handles=handles, loc=min(hidden, key=hidden.get), fontsize=8)
+
+
+def _overlap(a, b) -> float:
+    """Area (pixels²) shared by two boxes."""
+    w = min(a.x1, b.x1) - max(a.x0, b.x0)
+    h = min(a.y1, b.y1) - max(a.y0, b.y0)
+    return max(w, 0.0) * max(h, 0.0)
+
+
 def place_labels(ax, labels: list[Label], taken: list | None = None) -> list[tuple[str, tuple[float, ...]]]:
     """Annotate `labels` so that no two text boxes overlap (nor any box in `taken`, e.g.
     the legend): each takes the nearest free offset around its point, with a leader line
@@ -48,20 +78,16 @@ def place_labels(ax, labels: list[Label], taken: list | None = None) -> list[tup
     placed = list(taken or [])
     out = []
     for label in labels:
+        tries = []  # (pixels² overlapped, offset) of each refused offset
         for dx, dy in _candidates():
-            far = math.hypot(dx, dy) > 10
-            ann = ax.annotate(label.text, label.at, xytext=(dx, dy), textcoords="offset points", zorder=8,
-                              ha="left" if dx > 0.5 else "right" if dx < -0.5 else "center",
-                              va="bottom" if dy > 0.5 else "top" if dy < -0.5 else "center",
-                              arrowprops=dict(arrowstyle="-", lw=0.5, color="0.4") if far else None, **label.style)
-            box = ann.get_window_extent(renderer).padded(1.5)
-            if not any(box.overlaps(other) for other in placed):
+            ann, box = _annotate(ax, label, dx, dy, renderer)
+            overlap = sum(_overlap(box, other) for other in placed)
+            if overlap == 0:
                 break
+            tries.append((overlap, (dx, dy)))
             ann.remove()
-        else:  # nowhere free within reach: keep the last, farthest try
-            ann = ax.annotate(label.text, label.at, xytext=(dx, dy), textcoords="offset points", zorder=8,
-                              **label.style)
-            box = ann.get_window_extent(renderer).padded(1.5)
+        else:  # nowhere free within reach: the offset that overlaps least, with its leader line to the point
+            ann, box = _annotate(ax, label, *min(tries)[1], renderer)
         placed.append(box)
         out.append((label.text, tuple(float(v) for v in box.extents)))
     return out
@@ -153,7 +179,10 @@ def draw(desc: ModelDescription, values: dict[str, float], path: str | Path, for
     from matplotlib.transforms import Bbox
 
     half = 6.0 * fig.dpi / 72  # a marker's half size, pixels
-    taken = [Bbox.from_extents(x - half, y - half, x + half, y + half) for x, y in ax.transData.transform(markers)]
+    pixels = ax.transData.transform(markers)
+    legend = _legend_clear_of(ax, handles, np.vstack([pixels, ax.transData.transform([lb.at for lb in labels])]),
+                              half)
+    taken = [Bbox.from_extents(x - half, y - half, x + half, y + half) for x, y in pixels]
     boxes = place_labels(ax, labels, [legend.get_window_extent(fig.canvas.get_renderer())] + taken)
     fig.savefig(path, dpi=fig.dpi)
     plt.close(fig)
