@@ -1,6 +1,7 @@
 """verify and replay runs as a new user meets them: a run in which no trial succeeds (or none
 matches --conditions) writes nothing and keeps an earlier run's results; a run refused before
-it starts creates no --out folder."""
+it starts creates no --out folder; a controller FMU tracking its own built-in reference, not
+the trial's, is warned about."""
 
 from __future__ import annotations
 
@@ -85,3 +86,24 @@ def test_a_replay_refused_before_it_starts_creates_no_folder(plant, tmp_path, ca
     assert main(["replay", str(TRIAL), "--plant", str(plant), "--controller", "pd", "--jobs", "0",
                  "--out", str(out)]) == 2
     assert "--jobs" in _last_error(capsys) and not out.exists()
+
+
+def test_a_controller_fmu_with_another_targets_reference_is_warned_about(plant, tmp_path, capsys):
+    from armrobot.verification.replay import fmu_reference
+
+    other, own = tmp_path / "pd3.fmu", tmp_path / "pd_trial.fmu"
+    assert main(["build-controller-fmu", "pd", "--target", "3", "--out", str(other)]) == 0
+    assert main(["build-controller-fmu", "pd", "--trial", str(TRIAL), "--out", str(own)]) == 0
+    reference = fmu_reference(other)  # the minimum-jerk reach out to target 3 and back, 2 s
+    assert set(reference) == {"robot.motor1", "robot.motor2"} and reference["robot.motor1"][0][-1] == pytest.approx(2.0)
+    capsys.readouterr()
+    assert main(["replay", str(TRIAL), "--plant", str(plant), "--controller", str(other),
+                 "--out", str(tmp_path / "a")]) == 0
+    warning = [line for line in capsys.readouterr().err.splitlines() if "reference built into it" in line]
+    assert len(warning) == 1 and "1 of 1 trial(s)" in warning[0] and TRIAL.name in warning[0]
+    assert main(["replay", str(TRIAL), "--plant", str(plant), "--controller", str(own),
+                 "--out", str(tmp_path / "b")]) == 0
+    assert "reference built into it" not in capsys.readouterr().err
+    passive = tmp_path / "passive.fmu"  # no reference: nothing to compare
+    assert main(["build-controller-fmu", "passive", "--out", str(passive)]) == 0
+    assert fmu_reference(passive) is None
