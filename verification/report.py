@@ -27,15 +27,16 @@ def table(summary: dict, section: str) -> list[str]:
     else:
         title = "Table 5 — validation: robot joint torques, mixed dynamics vs recorded CMD + FRC (mean ± SD)"
         unit, digits, study_rmse, study_r = "N·m", 3, STUDY_VALIDATION_RMSE_NM, STUDY_VALIDATION_R
-    head = (f"{'cond':>4} {'joint':8} {'n':>3} {f'RMSE ({unit})':>22} {'study':>6} {'%RMSE':>16} "
-            f"{'R':>16} {'study R':>8}")
+    # every column says its unit: %RMSE is the RMSE in % of the trial's range, R is Pearson's (no unit)
+    head = (f"{'cond':>4} {'joint':8} {'n':>3} {f'RMSE ({unit})':>22} {f'study ({unit})':>11} "
+            f"{'%RMSE (% range)':>16} {'R (Pearson)':>16} {'study R':>8}")
     lines = [title, head, "-" * len(head)]
     for c, row in sorted(summary.get(section, {}).items(), key=lambda kv: int(kv[0])):
         for k, j in enumerate(JOINTS):
             st = row[j]
             ref = study_rmse.get(int(c))
             lines.append(f"{c:>4} {j:8} {st['rmse']['n']:>3} {_cell(st, 'rmse', digits):>22} "
-                         f"{ref[k] if ref else float('nan'):>6.2f} {_cell(st, 'pct_rmse', 3):>16} "
+                         f"{ref[k] if ref else float('nan'):>11.2f} {_cell(st, 'pct_rmse', 3):>16} "
                          f"{_cell(st, 'r', 4):>16} {study_r[int(c)][k] if int(c) in study_r else float('nan'):>8.2f}")
     return lines
 
