@@ -289,18 +289,39 @@ def cmd_generate_data(args) -> int:
     return 0
 
 
-def cmd_build_fmu(args) -> int:
-    from armrobot.fmu.builder import build_fmu, plant_inside
+def _subject_options(args) -> list[str]:
+    """The subject options given other than at the model's default subject (--sex, --height, ...)."""
+    from armrobot.models.arms.anthropometry import Subject
 
-    arm = args.arm
+    default = Subject()
+    given = [f"--{o}" for o in ("sex", "height", "mass") if getattr(args, o) != getattr(default, o)]
+    return given + [f"--{o.replace('_', '-')}" for o in ("upper_arm", "forearm", "hand") if getattr(args, o) is not None]
+
+
+def cmd_build_fmu(args) -> int:
+    from armrobot.fmu.builder import arm_line, build_arm, build_fmu, plant_inside
+
+    arm, built = args.arm, build_arm(args.model, args.arm)
     if args.passive_moments:  # the other commands' way of asking for the relaxed arm
         if arm not in (None, "passive"):
             raise ArmrobotError(f"build-fmu: --passive-moments means --arm passive; it cannot go with --arm {arm}")
+        if built == "none":  # never adds the arm on its own
+            raise ArmrobotError(f"build-fmu: --passive-moments needs an arm: use --model {args.model}+arm or --arm "
+                                "passive")
         arm = "passive"
-    path = build_fmu(args.model, args.out, args.side, arm, args.fmi, args.params, args.force, _subject(args),
-                     args.plant)
+    given = _subject_options(args)
+    if given and built is None:
+        raise ArmrobotError(f"build-fmu: {given[0]}: {args.model} is a description file, its arm (if any) is built "
+                            "for the subject it records")
+    if given and built == "none":
+        robot = args.model.removesuffix("+arm")
+        raise ArmrobotError(f"build-fmu: {given[0]} is a subject option, and {args.model} is the robot alone: use "
+                            f"--model {robot}+arm or --arm passive|active")
+    path = build_fmu(args.model, args.out, args.side, arm, args.fmi, args.params, args.force,
+                     _subject(args) if built in ("passive", "active") else None, args.plant)
     _note_changes(args.params, args.model)
-    print(f"wrote {path} (FMI {args.fmi}.0 co-simulation, {args.model}, {args.side}, arm: {arm or 'as the model'})")
+    print(f"wrote {path} (FMI {args.fmi}.0 co-simulation, {args.model}, {args.side}, "
+          f"arm: {arm_line(args.model, arm, path)})")
     print(plant_inside(path))
     return 0
 

@@ -34,7 +34,7 @@ from armrobot.plant.reduced_plant import select
 from armrobot.plant.system import Plant
 
 from .modeldescription import model_description
-from .unit import BUILD_FILE, DESCRIPTION_FILE, REDUCED_FILE
+from .unit import BUILD_FILE, DESCRIPTION_FILE, REDUCED_FILE, check_runnable
 
 ARM_OPTIONS = ("none", "passive", "active")
 HERE = Path(__file__).resolve().parent
@@ -79,11 +79,35 @@ def _arm_of(desc) -> str:
     return "passive" if desc.passive_moments else "active"
 
 
+def build_arm(model: str, arm: str | None) -> str | None:
+    """The arm an FMU of `model` gets with `arm` (None: the model's default): ``none``, ``passive``
+    or ``active``; a bundled ``ROBOT+arm`` defaults to passive, a robot to none; None for a
+    description file (its own arm decides)."""
+    if Path(model).suffix == ".json":
+        return None
+    return arm or ("passive" if model.endswith(library.COUPLED) else "none")
+
+
+ARM_MEANING = {"none": "the robot alone", "passive": "passive joint moments", "active": "arm torque inputs"}
+
+
+def arm_line(model: str, arm: str | None, fmu: str | Path) -> str:
+    """What the FMU built of `model` with `arm` (None: the model's default) holds as its arm, in
+    words, e.g. ``passive (passive joint moments), the model's default``."""
+    built = _build_record(fmu)["arm"]
+    why = "as given" if arm else ("as the description file" if build_arm(model, None) is None else
+                                  "the model's default")
+    return f"{built} ({ARM_MEANING[built]}), {why}"
+
+
 def _model_for(model: str, side: str, arm: str | None, parameters, subject: Subject | None):
     """(description, arm, robot, full robot parameters, whether they are fitted to the subject) for a
     bundled robot, (description, arm, None, None, False) for a description file."""
     if Path(model).suffix == ".json":
-        desc = library.model(model, side, parameters, subject)
+        if subject is not None:
+            raise ArmrobotError(f"build-fmu: {model} is a description file: its arm, if any, is built for the subject "
+                                "it records; a subject cannot be given")
+        desc = library.model(model, side, parameters)
         found = _arm_of(desc)
         if arm not in (None, found):
             raise ArmrobotError(f"build-fmu: {model} describes a model with arm: {found}, not --arm {arm}")
@@ -95,7 +119,10 @@ def _model_for(model: str, side: str, arm: str | None, parameters, subject: Subj
     if model.endswith(library.COUPLED) and arm == "none":
         raise ArmrobotError(f"build-fmu: {model} is the robot with the arm; --arm none contradicts it "
                             f"(use --model {robot} --arm none, or --arm passive|active)")
-    arm = arm or ("passive" if model.endswith(library.COUPLED) else "none")
+    arm = build_arm(model, arm)
+    if subject is not None and arm == "none":
+        raise ArmrobotError(f"build-fmu: a subject is for the arm, and {model} with arm none is the robot alone "
+                            f"(use --model {robot}{library.COUPLED} or --arm passive|active)")
     if arm not in ARM_OPTIONS:
         raise ArmrobotError(f"build-fmu: --arm must be one of {', '.join(ARM_OPTIONS)}")
     name = robot + (library.COUPLED if arm != "none" else "")
@@ -133,7 +160,9 @@ def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None 
         problems = "; ".join(result.violations) or result.assembly_error or (
             f"declared {desc.intended_dof}, Grübler {result.grubler.dof}, numerical {result.numerical_dof}")
         raise ArmrobotError(f"build-fmu: {desc.label} fails its DOF audit, FMU refused: {problems}")
-    reduced, plant_check = select(Plant(desc), plant)
+    plant_of_desc = Plant(desc)
+    _check_runnable(plant_of_desc, arm, model)
+    reduced, plant_check = select(plant_of_desc, plant)
     # the subject as given (measured lengths apart from scaled ones), so that a rebuild for
     # another side or stature keeps its sex and measurements
     given = subject or Subject()
@@ -166,11 +195,27 @@ def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None 
     return out
 
 
+def _check_runnable(plant: Plant, arm: str, model: str) -> None:
+    """Refuse a model whose FMU would build but stop at initialisation, with the reason."""
+    try:
+        check_runnable(plant, arm)
+    except ArmrobotError as err:
+        hint = ""
+        if not plant.description.outputs and plant.description.metadata.get("imported_from"):
+            hint = (" (an import-osim description without --model has no outputs: import it with --model, the "
+                    "bundled model the file was exported from, e.g. --model kinarm-exo+arm)")
+        raise ArmrobotError(f"build-fmu: {model}: FMU refused, it could not initialise: {err}{hint}") from None
+
+
 def plant_inside(fmu: str | Path) -> str:
     """The line an FMU's build recorded about the plant inside it: reduced or full, and why."""
+    return _build_record(fmu).get("plant_check", "plant: full")
+
+
+def _build_record(fmu: str | Path) -> dict:
+    """How an FMU was built (its resources' build file)."""
     with zipfile.ZipFile(fmu) as z:
-        build = json.loads(z.read(f"resources/{BUILD_FILE}"))
-    return build.get("plant_check", "plant: full")
+        return json.loads(z.read(f"resources/{BUILD_FILE}"))
 
 
 def _model_identifier(out: Path) -> str:

@@ -131,6 +131,29 @@ def value_references(build: dict) -> dict[int, Variable]:
 
 ARM_COORDINATES = ("elv_angle", "shoulder_elv", "shoulder_rot", "elbow_flexion", "pro_sup", "deviation", "flexion")
 ARM_ACTUATED = ("elv_angle", "elbow_flexion")  # the arm's actuators, named after their coordinates
+WELD = "interaction"  # the weld whose wrench the interaction outputs are
+
+
+def check_runnable(plant: Plant, arm: str) -> None:
+    """Raise ArmrobotError naming what the unit's interface needs and `plant`'s description lacks
+    (its outputs: motor angles L1Ang / L2Ang, which initialisation starts from, robot shoulder and
+    elbow angles, hand position; the motors' channels; with an arm its coordinates and the weld),
+    read at the default pose without assembling it: what initialisation would refuse in the
+    importer, said when the FMU is built. `arm`: none, passive or active."""
+    desc = plant.description
+    variables(plant, plant.default_coordinates(), np.zeros(plant.n))
+    pre = channels.robot_prefix(desc)
+    for output in HAND_OUTPUTS.values():
+        desc.output(pre + output)
+    inputs = ["robot.motor1.tau", "robot.motor2.tau"] + [f"arm.{c}.tau" for c in ARM_ACTUATED if arm == "active"]
+    loads_from_outputs(plant, dict.fromkeys(inputs, 0.0))
+    if arm == "none":
+        return
+    missing = [f"arm.{c}" for c in ARM_COORDINATES if f"arm.{c}" not in plant.index]
+    if missing:
+        raise ArmrobotError(f"model {desc.name!r}: no arm coordinate(s) {', '.join(missing)}")
+    if not any(c.name == WELD and c.type == "weld" for c in desc.constraints):
+        raise ArmrobotError(f"model {desc.name!r}: no weld {WELD!r} between the hand and the robot")
 
 
 class PlantUnit:
@@ -346,7 +369,7 @@ class PlantUnit:
         multipliers of the DAE at the state (the integrator's own index-3 multipliers are off by
         up to percents, more at smaller steps), on the stepping plant's system (the reduced plant
         keeps one for it)."""
-        force, torque = self.fast.weld_wrench("interaction")
+        force, torque = self.fast.weld_wrench(WELD)
         for k, a in enumerate("xyz"):
             self.values[f"interaction.force.{a}"] = float(force[k])
             self.values[f"interaction.torque.{a}"] = float(torque[k])
