@@ -638,10 +638,20 @@ def _cosim_parsers(sub) -> None:
     s.set_defaults(func=cmd_replay)
 
 
+def _version() -> str:
+    """``armrobot X.Y.Z`` and the Python it runs on (what a bug report needs first)."""
+    import platform
+
+    import armrobot
+
+    return f"armrobot {armrobot.__version__} (Python {platform.python_version()})"
+
+
 def parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     p = argparse.ArgumentParser(prog="armrobot", description=USER_HELP, epilog=USER_EPILOG,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=_version())
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND", title="commands")
 
     def model_args(s, positional: bool = False, required: bool = True):
