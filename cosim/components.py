@@ -467,6 +467,11 @@ def python_class(name: str, source: str) -> type:
         raise CosimError(f"component {name}: {source!r} is not module:Class")
     try:
         return getattr(importlib.import_module(module_name), class_name)
+    except ModuleNotFoundError as e:
+        own = e.name is not None and (module_name + ".").startswith(e.name + ".")  # the module itself, not one it imports
+        hint = (f" (is the folder holding {e.name.replace('.', '/')}.py on the Python path? run with "
+                f"PYTHONPATH=that/folder)" if own else "")
+        raise CosimError(f"component {name}: cannot import {source}: {e}{hint}") from None
     except (ImportError, AttributeError) as e:
         raise CosimError(f"component {name}: cannot import {source}: {e}") from None
 
