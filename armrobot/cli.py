@@ -521,7 +521,7 @@ def _checked_set(spec, item: str, variable: str, value: str) -> dict:
 
 def cmd_system(args) -> int:
     from armrobot.cosim.ssp import write_ssp
-    from armrobot.cosim.system import parse_parameters
+    from armrobot.cosim.system import with_fmu_experiment
     from armrobot.cosim.wiring import system_of
 
     if not args.fmu and not args.python:
@@ -533,9 +533,14 @@ def cmd_system(args) -> int:
         if not value or not variable:
             raise ArmrobotError(f"--set {item!r}: expected COMPONENT.VARIABLE=VALUE")
         system.component(name).parameters.update(_checked_set(system.component(name), item, variable, value))
+    carried = with_fmu_experiment(system)  # what --stop-time / --step leave open, from the FMUs
     write_ssp(system, args.out, args.force)
+    experiment = ", ".join(f"{what} {getattr(system, key):g} s"
+                           + (f" ({carried[key]}'s DefaultExperiment)" if key in carried else "")
+                           for what, key in (("stop time", "stop_time"), ("step", "step_size"))
+                           if getattr(system, key) is not None)
     print(f"wrote {args.out}: {len(system.components)} component(s) ({', '.join(c.name for c in system.components)}), "
-          f"{len(system.connections)} connection(s)")
+          f"{len(system.connections)} connection(s); default experiment: {experiment or 'none'}")
     return 0
 
 

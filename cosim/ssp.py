@@ -85,7 +85,8 @@ def ssd(system: System, components: dict[str, Component], sources: dict[str, str
                 _parameter(parameters, name, value)
         if spec.step_size is not None:
             _annotate(element, stepSize=spec.step_size)
-    connections = SubElement(node, _q("ssd:Connections"))
+    # SSP 1.0's schema wants at least one Connection in a Connections element: none without connections
+    connections = SubElement(node, _q("ssd:Connections")) if system.connections else None
     for c in system.connections:
         SubElement(connections, _q("ssd:Connection"), {"startElement": c.start[0], "startConnector": c.start[1],
                                                        "endElement": c.end[0], "endConnector": c.end[1]})

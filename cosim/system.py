@@ -74,3 +74,23 @@ def _value(text: str):
         except ValueError:
             pass
     return {"true": True, "false": False}.get(text.lower(), text)
+
+
+def with_fmu_experiment(system: System) -> dict[str, str]:
+    """Fill the stop time and master step (s) that `system` leaves open from its FMUs' own
+    DefaultExperiment (a plant FMU declares one; controller FMUs do not), each from the first
+    FMU in stepping order that declares it, so that the system file runs without options.
+    Returns ``{"stop_time" | "step_size": component name}`` of the values it filled."""
+    from fmpy import read_model_description
+
+    filled: dict[str, str] = {}
+    for spec in system.components:
+        if spec.kind != FMU or (system.stop_time is not None and system.step_size is not None):
+            continue
+        experiment = read_model_description(spec.source).defaultExperiment
+        for field_name, value in (("stop_time", getattr(experiment, "stopTime", None)),
+                                  ("step_size", getattr(experiment, "stepSize", None))):
+            if getattr(system, field_name) is None and value is not None and float(value) > 0:
+                setattr(system, field_name, float(value))
+                filled[field_name] = spec.name
+    return filled
