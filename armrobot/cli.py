@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import ArmrobotError, AssemblyError
+from armrobot.errors import ArmrobotError, AssemblyError, check_folder, make_folder
 
 SIDES = ("right", "left")
 USER_HELP = """\
@@ -221,6 +221,7 @@ def cmd_verify(args) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ArmrobotError(f"--out {out}: is a file, not a folder")
+    check_folder(out, f"--out {out}")  # a file above it, a folder not writable: refused before any work
     files = trial_files(args.paths or [bundled_dir()], exclude=out)
     if not files:
         raise ArmrobotError(f"no trial files (.c3d, .csv, .mot, .sto) in {', '.join(map(str, args.paths))}")
@@ -242,7 +243,7 @@ def cmd_verify(args) -> int:
         for r in failed:
             print(f"armrobot: error: {r.error}", file=sys.stderr)
         raise ArmrobotError(_nothing_evaluated(len(files), len(failed), conditions, out))
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out, f"--out {out}")
     summary = summarise(good)
     print()
     for section in ("verification", "validation"):
@@ -284,6 +285,7 @@ def cmd_generate_data(args) -> int:
     out = Path(args.out) if args.out else bundled_dir()
     if out.exists() and not out.is_dir():
         raise ArmrobotError(f"--out {out}: is a file, not a folder")
+    check_folder(out, f"--out {out}")  # a file above it, a folder not writable: refused before any work
     written = generate(out, args.force, progress=lambda xs: tqdm(xs, unit="trial", desc="generate", disable=None))
     print(f"wrote {len(written)} synthetic trials to {out}")
     return 0
@@ -331,9 +333,9 @@ def cmd_draw(args) -> int:
     from armrobot.models.drawing import check_format, draw
     from armrobot.plant.assembly import Assembler
 
-    check_format(args.out)  # before the model is built and drawn
-    refuse_overwrite(args.out, args.force)
     desc = _model(args)
+    check_format(args.out)  # before the plant is built and assembled and the linkage drawn
+    refuse_overwrite(args.out, args.force)
     plant = _plant(desc)
     assembler = Assembler(plant, desc.independent_coordinates)
     q, _ = assembler.positions(plant.default_coordinates()[assembler.prescribed])
@@ -405,6 +407,7 @@ def cmd_sweep(args) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ArmrobotError(f"--out {out}: is a file, not a folder")
+    check_folder(out, f"--out {out}")  # a file above it, a folder not writable: refused before any work
     target = out / "sweep.csv"
     refuse_overwrite(target, args.force)
     with _naming(f"{args.spec}: trials"):
@@ -416,7 +419,7 @@ def cmd_sweep(args) -> int:
     rows = sweep.run(spec, files, args.jobs, args.dask, lambda xs: tqdm(xs, total=runs, unit="run", desc="sweep",
                                                                         disable=None))
     good = [(p, r) for p, r in rows if not r.error]
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out, f"--out {out}")
     count = sweep.write_table(target, list(spec.grid), good, args.force)
     print("\n".join(sweep.summary_lines(list(spec.grid), good)))
     print(f"{len(good)} run(s) of {points} point(s) × {len(files)} trial file(s); "

@@ -58,8 +58,8 @@ def atomic_write(path: str | Path, suffix: str = "") -> Iterator[Path]:
     `path` is the caller's (:func:`refuse_overwrite`). The temporary's name ends with `suffix`
     (for writers that tell the format by the extension)."""
     path = Path(path)
+    make_folder(path.parent, path)
     with writing(path):
-        make_folder(path)
         handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
         os.close(handle)
     temporary = Path(name)
@@ -83,13 +83,24 @@ def write_file(path: str | Path, write: Callable[[Path], object], force: bool = 
     return path
 
 
-def make_folder(path: Path) -> None:
-    """Create the missing folders above file `path`; a file in their place is named in one line."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except (FileExistsError, NotADirectoryError):
-        blocking = next((p for p in path.parents if p.exists()), path.parent)
-        raise OutputError(f"{path}: cannot write: {blocking} is a file, not a folder") from None
+def make_folder(folder: Path, output: str | Path | None = None) -> None:
+    """Create `folder` and its missing parents for `output` (default: the folder itself); a file
+    in their place, or any other failure, is one OutputError line naming `output`."""
+    output = folder if output is None else output
+    check_folder(folder, output)
+    with writing(output):
+        folder.mkdir(parents=True, exist_ok=True)
+
+
+def check_folder(folder: Path, output: str | Path | None = None) -> None:
+    """Refuse, before any work and without creating anything, a `folder` that cannot be made:
+    a file in its place or in a parent's, or a nearest existing folder not writable."""
+    output = folder if output is None else output
+    existing = next((p for p in (folder, *folder.parents) if p.exists()), folder)
+    if existing.exists() and not existing.is_dir():
+        raise OutputError(f"{output}: cannot write: {existing} is a file, not a folder")
+    if existing != folder and not os.access(existing, os.W_OK | os.X_OK):
+        raise OutputError(f"{output}: cannot write: no permission to create folders in {existing}")
 
 
 @contextlib.contextmanager

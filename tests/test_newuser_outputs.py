@@ -90,3 +90,27 @@ def test_export_modelica_below_a_file_is_one_line(tmp_path, capsys, flat):
     blocking.write_text("mine")
     err = _one_line_error(capsys, ["export-modelica", "kinarm-exo-4link", *flat, "--out", str(blocking / "pkg")])
     assert f"{blocking / 'pkg'}: cannot write" in err and blocking.read_text() == "mine"
+
+
+@pytest.mark.parametrize("argv", [["verify", "TRIAL"], ["generate-data"], ["sweep", "SWEEP"]])
+def test_an_output_folder_below_a_file_is_refused_before_any_work(tmp_path, capsys, argv):
+    from armrobot.verification.synthetic import bundled_dir
+
+    trial = bundled_dir() / "cond1_target1_out_rep1.c3d"
+    sweep = tmp_path / "sweep.json"
+    sweep.write_text(json.dumps({"trials": [str(trial)], "conditions": [1], "grid": {}}))
+    blocking = tmp_path / "afile"
+    blocking.write_text("mine")
+    argv = [{"TRIAL": str(trial), "SWEEP": str(sweep)}.get(a, a) for a in argv]
+    err = _one_line_error(capsys, [*argv, "--out", str(blocking / "results")])
+    assert f"--out {blocking / 'results'}: cannot write: {blocking} is a file, not a folder" in err
+    assert blocking.read_text() == "mine"
+
+
+def test_check_folder_creates_nothing(tmp_path):
+    from armrobot.errors import check_folder, make_folder
+
+    check_folder(tmp_path / "a" / "b")
+    assert not (tmp_path / "a").exists()
+    make_folder(tmp_path / "a" / "b")
+    assert (tmp_path / "a" / "b").is_dir()

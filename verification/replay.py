@@ -32,7 +32,7 @@ import numpy as np
 
 from armrobot.data.conventions import joint_angles
 from armrobot.data.files import read_trial, trial_files
-from armrobot.errors import ArmrobotError
+from armrobot.errors import ArmrobotError, check_folder, make_folder
 
 from . import batch
 from .report import pyplot, save_figure, write_summary, write_trials_csv
@@ -283,6 +283,7 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ArmrobotError(f"--out {out}: is a file, not a folder")
+    check_folder(out, f"--out {out}")  # a file above it, a folder not writable: refused before any work
     with_arm = check_plant(plant)
     check_controller(controller, plant)
     earlier = [p for p in (out.glob("*") if out.is_dir() else []) if p.name in ("trials.csv", "summary.json")
@@ -303,7 +304,7 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
         for message in failed:
             print(f"armrobot: error: {message}", file=sys.stderr)
         raise ArmrobotError(f"no trial replayed: all {len(failed)} failed; nothing written to {out}")
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out, f"--out {out}")
     summary = summarise(results)
     write_trials_csv(out / "trials.csv", results, METRICS)
     write_summary(out / "summary.json", summary)
