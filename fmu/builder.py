@@ -14,6 +14,7 @@ elbow_flexion, no passive moments).
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import importlib.machinery
 import json
@@ -173,12 +174,15 @@ def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None 
         subject_info = {k: built.get(k) for k in ("sex", "height", "mass")} | {"measured": built.get("lengths", {})}
     token = uuid.uuid4()
     tag = token.hex[:12]
+    description_text = json.dumps(desc.to_dict(), indent=1)
     build = {"robot": robot if robot is not None else str(model), "side": side, "arm": arm, "fmi": fmi,
              "parameters": base,
              "fit_to_subject": fit,
              "subject": subject_info,
              "armrobot_version": armrobot.__version__, "token": "{" + str(token) + "}", "model_name": desc.name,
-             "python": _python(), "plant": "full" if reduced is None else "reduced", "plant_check": plant_check}
+             "python": _python(), "plant": "full" if reduced is None else "reduced", "plant_check": plant_check,
+             # the embedded description was validated here: an unchanged copy skips the schema check at start
+             "description_sha256": hashlib.sha256(description_text.encode()).hexdigest()}
     identifier = _model_identifier(out)
     with atomic_write(out) as partial, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:
         fmu.writestr("modelDescription.xml", model_description(build, identifier))
@@ -187,7 +191,7 @@ def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None 
         fmu.writestr(f"resources/{CONFIG_FILE}", (f"module={package}.fmu.slave\n"
                                                   f"libpython={_libpython()}\nhome={sys.base_prefix}\n"))
         fmu.writestr(f"resources/{BUILD_FILE}", json.dumps(build, indent=1))
-        fmu.writestr(f"resources/{DESCRIPTION_FILE}", json.dumps(desc.to_dict(), indent=1))
+        fmu.writestr(f"resources/{DESCRIPTION_FILE}", description_text)
         if reduced is not None:
             fmu.writestr(f"resources/{REDUCED_FILE}", reduced.equations.dumps())
         for name, code in _runtime(package):

@@ -13,6 +13,7 @@ integrates the step with internal steps of at most ``solver.step_size``.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from dataclasses import dataclass, replace
@@ -162,7 +163,10 @@ class PlantUnit:
     def __init__(self, resources: str | Path):
         resources = Path(resources)
         self.build = json.loads((resources / BUILD_FILE).read_text())
-        self._description = json.loads((resources / DESCRIPTION_FILE).read_text())
+        text = (resources / DESCRIPTION_FILE).read_text()
+        self._description = json.loads(text)
+        # unchanged since the build validated it (its hash recorded then): no schema check at start
+        self._description_checked = hashlib.sha256(text.encode()).hexdigest() == self.build.get("description_sha256")
         reduced = resources / REDUCED_FILE
         self._reduced_equations = json.loads(reduced.read_text()) if self.build.get("plant") == "reduced" else None
         self.variables = {v.name: v for v in interface(self.build)}
@@ -214,7 +218,7 @@ class PlantUnit:
         """The model description for the current parameters (the embedded one when they are the defaults)."""
         b, v = self.build, self.values
         if self._as_built():
-            desc = from_dict(self._description, "embedded description")
+            desc = from_dict(self._description, "embedded description", schema=not self._description_checked)
         elif b["robot"] not in library.ROBOTS:
             raise UnitError(f"initialisation: this FMU was built from the description file {b['robot']!r}; its side "
                             "and subject are fixed (build another FMU for another side or subject)")

@@ -128,13 +128,18 @@ def _field_path(error: jsonschema.ValidationError) -> str:
     return path.lstrip(".") or "(top level)"
 
 
-def from_dict(d: dict, source: str = "<description>") -> ModelDescription:
-    """Validate a JSON-like dict and build the description; errors name `source` and the field."""
-    validator = jsonschema.Draft202012Validator(_schema())
-    errors = sorted(validator.iter_errors(d), key=lambda e: list(e.absolute_path))
-    if errors:
-        e = errors[0]
-        raise DescriptionError(f"{source}: field {_field_path(e)}: {e.message}")
+def from_dict(d: dict, source: str = "<description>", schema: bool = True) -> ModelDescription:
+    """Validate a JSON-like dict and build the description; errors name `source` and the field.
+
+    `schema` False skips the JSON-schema check (about 20 ms), for a dict known to be one this
+    package wrote from a checked description (e.g. an FMU's embedded copy, unchanged); the
+    construction rules are checked either way."""
+    if schema:
+        validator = jsonschema.Draft202012Validator(_schema())
+        errors = sorted(validator.iter_errors(d), key=lambda e: list(e.absolute_path))
+        if errors:
+            e = errors[0]
+            raise DescriptionError(f"{source}: field {_field_path(e)}: {e.message}")
     for i, j in enumerate(d["joints"]):
         need = len(JOINT_TYPES[j["type"]].motions)
         have = len(j.get("coordinates", []))
