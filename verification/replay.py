@@ -339,7 +339,7 @@ def _warn_own_reference(controller: str, results: list[TrialResult]) -> None:
 
 def table(summary: dict) -> list[str]:
     """Tracking RMSE (deg) and peak torque (N·m) per condition and joint, mean ± SD."""
-    lines = [f"{'cond':>4} {'kind':9} {'joint':16} {'n':>3} {'RMSE / peak':>22} {'R / RMS':>18}"]
+    lines = [f"{'cond':>4} {'kind':9} {'joint':16} {'n':>3} {'RMSE deg / peak N·m|N':>22} {'R / RMS N·m|N':>18}"]
     for kind, first, second in (("tracking", "rmse", "r"), ("torque", "peak", "rms"), ("force", "peak", "rms")):
         for c, joints in sorted(summary.get(kind, {}).items()):
             for j, st in joints.items():
