@@ -11,7 +11,6 @@ arrays (an FMU's Real variables in one call of the library's own getter / setter
 from __future__ import annotations
 
 import copy
-import difflib
 import importlib
 import shutil
 from ctypes import byref, c_bool, c_double, c_uint, c_void_p
@@ -21,6 +20,7 @@ from typing import Callable
 
 from armrobot.controllers import base as protocol
 from armrobot.errors import ArmrobotError
+from armrobot.names import did_you_mean
 
 from .system import FMU, ComponentSpec, CosimError
 
@@ -184,9 +184,7 @@ class FMUComponent(Component):
         naming the variable and the constraint otherwise."""
         v = self.variables.get(name)
         if v is None:
-            close = difflib.get_close_matches(name, list(self.variables), n=3)
-            raise CosimError(f"no variable {name!r} to set in {self.path.name}"
-                             + (f"; did you mean {', '.join(close)}?" if close else ""))
+            raise CosimError(f"no variable {name!r} to set in {self.path.name}{did_you_mean(name, self.variables)}")
         if v.causality not in ("parameter", "input") or v.variability == "constant":
             raise CosimError(f"{name} is not a parameter (causality {v.causality}, variability {v.variability})")
         kind = _type(v.type)
