@@ -29,7 +29,7 @@ def test_help_speaks_to_users(capsys):
     with pytest.raises(SystemExit):
         main(["--help"])
     text = capsys.readouterr().out
-    assert "usage: armrobot [-h] COMMAND ..." in text
+    assert "usage: armrobot [-h] [--version] COMMAND ..." in text
     assert "argument parsing" not in text and "examples:" in text and "armrobot dof --all" in text
 
 
