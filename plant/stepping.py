@@ -28,6 +28,7 @@ on an ordinary step.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field
 
 import exudyn as exu
@@ -131,6 +132,11 @@ def _friction_force(smoothing: float):
     return force
 
 
+def _release(system_container: exu.SystemContainer) -> None:
+    """Empty a dead stepping plant's container: its systems, their items and user functions go."""
+    system_container.Reset()
+
+
 def _saddle_solve(M: np.ndarray, C: np.ndarray, top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
     """[M Cᵀ; C 0] x = [top; bottom] (accelerations, then multipliers)."""
     n, k = M.shape[0], C.shape[0]
@@ -161,6 +167,11 @@ class SteppingPlant:
         self.system_container = exu.SystemContainer()
         self.mbs = self.system_container.AddSystem()
         self._symbolic = []  # the expression trees must live as long as the system
+        # Exudyn (1.13) never frees a system whose items hold symbolic user functions (a reference cycle
+        # through C++ that the garbage collector cannot see: ~140 KB per passive-arm FMU instance);
+        # emptying the container when this plant dies breaks it
+        release = weakref.finalize(self, _release, self.system_container)
+        release.atexit = False  # the process frees everything at exit anyway
         self._static = None  # the evaluators' solver, made when first needed
         self._build()
         self._solver = exu.MainSolverImplicitSecondOrder()
