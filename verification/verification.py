@@ -10,6 +10,7 @@ joint torques TSHO = T1 − T2, TELB = T2 in N·m. Metrics per trial and joint: 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -173,5 +174,8 @@ def summarise(results: list[TrialResult]) -> dict:
 
 def stats(values: list[float]) -> dict:
     """{"mean", "sd" (sample SD, 0 for a single value), "n"} of one metric over trials, NaNs left out of mean and SD."""
-    return {"mean": float(np.nanmean(values)), "sd": float(np.nanstd(values, ddof=1)) if len(values) > 1 else 0.0,
-            "n": len(values)}
+    finite = np.asarray(values, dtype=float)
+    finite = finite[~np.isnan(finite)]  # e.g. R of a signal that never moved: undefined, so NaN, without numpy's warning
+    mean = float(finite.mean()) if finite.size else math.nan
+    sd = (float(finite.std(ddof=1)) if finite.size > 1 else math.nan) if len(values) > 1 else 0.0
+    return {"mean": mean, "sd": sd, "n": len(values)}
