@@ -346,11 +346,10 @@ def cmd_draw(args) -> int:
 
 
 def cmd_describe(args) -> int:
-    from armrobot.errors import write_file
     from armrobot.models import save
 
     desc = _model(args)
-    write_file(args.out, lambda tmp: save(desc, tmp, force=True), args.force)
+    save(desc, args.out, args.force)
     print(f"wrote {args.out}")
     return 0
 
@@ -381,14 +380,14 @@ def cmd_export_osim(args) -> int:
 
 
 def cmd_import_osim(args) -> int:
-    from armrobot.errors import refuse_overwrite, write_file
+    from armrobot.errors import refuse_overwrite
     from armrobot.export.opensim_import import import_osim
     from armrobot.models import save
 
     refuse_overwrite(args.out, args.force)  # before OpenSim reads the model
     like = _model(args) if args.model else None  # the model the file was exported from
     desc = import_osim(args.osim, None, False, like)
-    write_file(args.out, lambda tmp: save(desc, tmp, force=True), args.force)
+    save(desc, args.out, args.force)
     print(f"wrote {args.out} ({desc.name}: {len(desc.bodies)} bodies, {len(desc.joints)} joints, "
           f"{len(desc.constraints)} loop constraints, {len(desc.actuators)} actuators)")
     return 0
@@ -434,7 +433,6 @@ def cmd_params(args) -> int:
     """Write (or print) a robot's full parameter set with units, ranges and descriptions."""
     import json
 
-    from armrobot.errors import write_file
     from armrobot.models import library
     from armrobot.models.robots import params as P
 
@@ -443,7 +441,7 @@ def cmd_params(args) -> int:
     if args.out is None:
         print(json.dumps(data, indent=1))
         return 0
-    write_file(args.out, lambda tmp: P.write(tmp, data, force=True), args.force)
+    P.write(args.out, data, args.force)
     print(f"wrote {args.out}: the {count} parameters of {args.model} with units, ranges and descriptions; "
           f"edit it (or keep only what you change) and pass it with --params")
     return 0

@@ -16,7 +16,7 @@ from pathlib import Path
 import jsonschema
 import numpy as np
 
-from armrobot.errors import DescriptionError, refuse_overwrite
+from armrobot.errors import DescriptionError, write_file
 
 from .constraints import CoordinateCoupler, LoopConstraint
 from .forces import Actuator, JointFriction, PassiveMoment
@@ -305,7 +305,7 @@ def load(path: str | Path) -> ModelDescription:
 
 
 def save(desc: ModelDescription, path: str | Path, force: bool = False) -> None:
-    """Write `desc` as JSON; an existing file is kept unless `force`."""
-    path = Path(path)
-    refuse_overwrite(path, force)
-    path.write_text(json.dumps(desc.to_dict(), indent=1) + "\n")
+    """Write `desc` as JSON (:func:`armrobot.errors.write_file`: an existing file is kept unless
+    `force`, missing folders are created, the file is complete or absent)."""
+    text = json.dumps(desc.to_dict(), indent=1) + "\n"
+    write_file(path, lambda temporary: temporary.write_text(text), force)

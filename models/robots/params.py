@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from armrobot.errors import DescriptionError, refuse_overwrite
+from armrobot.errors import DescriptionError, write_file
 from armrobot.names import did_you_mean
 
 from ..description import read_json_object
@@ -130,10 +130,10 @@ def template(values: dict[str, float], specs: dict[str, Spec], comment: str) -> 
 
 
 def write(path: str | Path, data: dict, force: bool = False) -> None:
-    """Write a parameter set (JSON); an existing file is kept unless `force`."""
-    path = Path(path)
-    refuse_overwrite(path, force)
-    path.write_text(json.dumps(data, indent=1) + "\n")
+    """Write a parameter set (JSON) through :func:`armrobot.errors.write_file` (an existing file
+    is kept unless `force`, missing folders are created, the file is complete or absent)."""
+    text = json.dumps(data, indent=1) + "\n"
+    write_file(path, lambda temporary: temporary.write_text(text), force)
 
 
 # Ranges shared by the builders: plausible for an exoskeleton fitted to an adult or a child
