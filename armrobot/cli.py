@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import ArmrobotError, AssemblyError, check_folder, make_folder
+from armrobot.errors import ArmrobotError, AssemblyError, check_out_folder, make_folder
 
 SIDES = ("right", "left")
 USER_HELP = """\
@@ -219,9 +219,7 @@ def cmd_verify(args) -> int:
     if args.robot != "own" and args.robot not in ROBOTS:
         raise ArmrobotError(f"--robot {args.robot!r}: expected own or a bundled robot ({', '.join(ROBOTS)})")
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ArmrobotError(f"--out {out}: is a file, not a folder")
-    check_folder(out, f"--out {out}")  # a file above it, a folder not writable: refused before any work
+    check_out_folder(out)
     files = trial_files(args.paths or [bundled_dir()], exclude=out)
     if not files:
         raise ArmrobotError(f"no trial files (.c3d, .csv, .mot, .sto) in {', '.join(map(str, args.paths))}")
@@ -283,9 +281,7 @@ def cmd_generate_data(args) -> int:
     from armrobot.verification.synthetic import bundled_dir, generate
 
     out = Path(args.out) if args.out else bundled_dir()
-    if out.exists() and not out.is_dir():
-        raise ArmrobotError(f"--out {out}: is a file, not a folder")
-    check_folder(out, f"--out {out}")  # a file above it, a folder not writable: refused before any work
+    check_out_folder(out)
     written = generate(out, args.force, progress=lambda xs: tqdm(xs, unit="trial", desc="generate", disable=None))
     print(f"wrote {len(written)} synthetic trials to {out}")
     return 0
@@ -404,9 +400,7 @@ def cmd_sweep(args) -> int:
 
     spec = sweep.read_spec(args.spec)
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ArmrobotError(f"--out {out}: is a file, not a folder")
-    check_folder(out, f"--out {out}")  # a file above it, a folder not writable: refused before any work
+    check_out_folder(out)
     target = out / "sweep.csv"
     refuse_overwrite(target, args.force)
     with _naming(f"{args.spec}: trials"):

@@ -103,6 +103,14 @@ def check_folder(folder: Path, output: str | Path | None = None) -> None:
         raise OutputError(f"{output}: cannot write: no permission to create folders in {existing}")
 
 
+def check_out_folder(out: Path) -> None:
+    """Refuse, before any work and without creating anything, a batch command's ``--out`` folder
+    `out` that cannot be one: a file at `out` itself, or what :func:`check_folder` refuses."""
+    if out.exists() and not out.is_dir():
+        raise ArmrobotError(f"--out {out}: is a file, not a folder")
+    check_folder(out, f"--out {out}")
+
+
 @contextlib.contextmanager
 def writing(path: Path) -> Iterator[None]:
     """Turn an OSError of the block (writing `path`) into one OutputError line naming `path`."""

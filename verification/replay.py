@@ -32,7 +32,7 @@ import numpy as np
 
 from armrobot.data.conventions import joint_angles
 from armrobot.data.files import read_trial, trial_files
-from armrobot.errors import ArmrobotError, check_folder, make_folder
+from armrobot.errors import ArmrobotError, check_out_folder, make_folder
 
 from . import batch
 from .report import pyplot, save_figure, write_summary, write_trials_csv
@@ -281,9 +281,7 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
     none succeeds, nothing is written (an earlier replay's results are kept) and ArmrobotError
     says so."""
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ArmrobotError(f"--out {out}: is a file, not a folder")
-    check_folder(out, f"--out {out}")  # a file above it, a folder not writable: refused before any work
+    check_out_folder(out)
     with_arm = check_plant(plant)
     check_controller(controller, plant)
     earlier = [p for p in (out.glob("*") if out.is_dir() else []) if p.name in ("trials.csv", "summary.json")
