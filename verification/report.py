@@ -107,11 +107,17 @@ def figures(out: Path, results: list[TrialResult]) -> list[Path]:
                 ax.set_xlabel("time (s)")
             next(ax for ax in axes.flat if ax.get_visible()).legend(fontsize=8)
             what = "verification: joint angles" if kind == "angle" else "validation: joint torques"
-            written.append(save_figure(fig, f"Condition {c}, {what}", out / f"condition{c}_{kind}s.png"))
+            written.append(save_figure(fig, f"Condition {c}, {what}", out / figure_name(c, kind)))
     return written
 
 
-FIGURES = tuple(f"condition{c}_{kind}s.png" for kind in ("angle", "torque") for c in (1, 2, 3, 4)) + ("top_view.png",)
+def figure_name(condition: int, kind: str) -> str:
+    """The file name of :func:`figures`' figure of `condition` (1-4) and `kind` (angle, torque)."""
+    return f"condition{condition}_{kind}s.png"
+
+
+TOP_VIEW = "top_view.png"  # :func:`top_view`'s figure
+FIGURES = tuple(figure_name(c, kind) for kind in ("angle", "torque") for c in (1, 2, 3, 4)) + (TOP_VIEW,)
 
 
 def remove_stale_figures(out: Path, written: list[Path]) -> list[Path]:
@@ -150,7 +156,7 @@ def top_view(out: Path, results: list[TrialResult]) -> Path | None:
         values = channels.coordinates_from_angles(desc, {pre + "L1Ang": l1[k], pre + "L2Ang": l2[k]})
         q, _ = assembler.positions(np.array([values[n] for n in desc.independent_coordinates]))
         poses.append(dict(zip(plant.names, q)))
-    path = out / "top_view.png"
+    path = out / TOP_VIEW
     draw(desc, poses[1], path, force=True, ghost=poses[0],
          title=f"{Path(chosen.file).name}: start (grey) and farthest point, t = {trial.time[far]:.2f} s")
     return path
