@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import TrialError, refuse_overwrite
+from armrobot.errors import TrialError, refuse_overwrite, write_file
 
-from .trial import Trial, infer_side, unit_of, write_atomically
+from .trial import Trial, infer_side, unit_of
 
 # Units an analog channel may declare, as factors to SI (Dexterit-E writes SI)
 UNIT_FACTORS = {"": 1.0, "rad": 1.0, "rad/s": 1.0, "rad/s^2": 1.0, "rad/s2": 1.0, "deg": math.pi / 180,
@@ -173,4 +173,4 @@ def write(path: str | Path, trial: Trial, force: bool = False, description: str 
         c.add_parameter("ARMROBOT", "SYNTHETIC", [str(x) for x in synthetic] if isinstance(synthetic, list) else str(synthetic))
     if description:
         c.add_parameter("ARMROBOT", "DESCRIPTION", description)
-    write_atomically(path, lambda tmp: c.write(str(tmp)), force, ".c3d")
+    write_file(path, lambda tmp: c.write(str(tmp)), force, ".c3d")

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import TrialError
+from armrobot.errors import TrialError, write_file
 
-from .trial import Trial, numeric_rows, write_atomically
+from .trial import Trial, numeric_rows
 
 
 def read(path: str | Path, side: str = "right") -> Trial:
@@ -47,4 +47,4 @@ def write(path: str | Path, columns: dict[str, np.ndarray], force: bool = False)
             w.writerow(names)
             w.writerows([[repr(float(x)) for x in row] for row in table])
 
-    write_atomically(path, write_table, force)
+    write_file(path, write_table, force)

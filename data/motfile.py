@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import TrialError
+from armrobot.errors import TrialError, write_file
 
-from .trial import Trial, infer_side, numeric_rows, write_atomically
+from .trial import Trial, infer_side, numeric_rows
 
 ANGULAR = ("Ang", "Vel", "Acc")
 
@@ -67,4 +67,4 @@ def write(path: str | Path, trial: Trial, in_degrees: bool = True, force: bool =
             f"nColumns={len(names) + 1}", f"inDegrees={'yes' if in_degrees else 'no'}", "endheader",
             "\t".join(["time"] + names)]
     body = ["\t".join(repr(float(x)) for x in row) for row in np.column_stack(cols)]
-    write_atomically(path, lambda tmp: tmp.write_text("\n".join(head + body) + "\n"), force)
+    write_file(path, lambda tmp: tmp.write_text("\n".join(head + body) + "\n"), force)

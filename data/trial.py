@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import TrialError, write_file
+from armrobot.errors import TrialError
 
 SIDES = {"right": "Right", "left": "Left"}
 
@@ -112,15 +112,6 @@ def numeric_rows(source, rows, width: int) -> np.ndarray:
         except ValueError:
             raise TrialError(f"{source}: line {k} holds a field that is not a number") from None
     return np.array(data, dtype=float).reshape(-1, width)
-
-
-def write_atomically(path: Path, write, force: bool, suffix: str = "") -> None:
-    """Write through `write(temporary)` then move it onto `path` (:func:`armrobot.errors.write_file`),
-    so a failed write leaves whatever was at `path` untouched and no temporary behind; an
-    existing `path` needs `force`, missing folders are created (as for every output) and a
-    failure to write is one line naming `path`. `suffix` ends the temporary's name (a writer
-    that reads the format from it)."""
-    write_file(path, write, force, suffix)
 
 
 def unit_of(name: str) -> str:

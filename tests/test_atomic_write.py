@@ -60,7 +60,7 @@ def test_a_controller_fmu_that_fails_half_written_keeps_the_users_fmu(tmp_path, 
 
 def test_a_trial_writer_failing_half_way_keeps_the_file_and_lists_no_temporary(tmp_path):
     from armrobot.data.files import trial_files
-    from armrobot.data.trial import write_atomically
+    from armrobot.errors import write_file  # what the trial writers write through
     from armrobot.errors import OutputError  # the one write error of every writer
 
     target = tmp_path / "reach.c3d"
@@ -73,5 +73,5 @@ def test_a_trial_writer_failing_half_way_keeps_the_file_and_lists_no_temporary(t
         raise OSError(28, "No space left on device")
 
     with pytest.raises(OutputError, match="reach.c3d: cannot write: No space left on device"):
-        write_atomically(target, half_way, force=True, suffix=".c3d")
+        write_file(target, half_way, force=True, suffix=".c3d")
     assert target.read_bytes() == b"the user's trial" and sorted(tmp_path.iterdir()) == [target]
