@@ -39,15 +39,13 @@ from armrobot.plant.control import affine_variables, loads_from_outputs
 from armrobot.plant.reduced_plant import ReducedStepper
 from armrobot.plant.system import joint_order
 
-from .unit import HAND_OUTPUTS, WRENCH_OUTPUTS
+from .unit import HAND_OUTPUTS, WRENCH_OUTPUTS, find_weld
 
 VERSION = 1
 ENVIRONMENT = "ARMROBOT_FMU_KERNEL"
+# record codes, as fmu/native/kernel.c's FORCE_* and MOTION_* (the blob carries them as doubles)
 FRICTION, PASSIVE = 0, 1
 FIXED, TURN, SLIDE = 0, 1, 2
-WELD = "interaction"  # the weld whose wrench the unit outputs
-
-
 OFF, ON = ("0", "false", "no", "off"), ("1", "true", "yes", "on")  # ENVIRONMENT's values, any case
 
 
@@ -166,7 +164,7 @@ def _weld_side(plant) -> tuple[object, set[str]] | None:
     """The weld and the bodies of its body_a's branch, when the weld wrench follows from that
     branch's inverse dynamics alone (see the module docstring); else None."""
     desc = plant.description
-    weld = next((c for c in desc.constraints if c.name == WELD and c.type == "weld"), None)
+    weld = find_weld(desc)
     if weld is None:
         return None
     side = _branch(desc, weld.body_a)

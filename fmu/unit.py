@@ -135,6 +135,11 @@ ARM_ACTUATED = ("elv_angle", "elbow_flexion")  # the arm's actuators, named afte
 WELD = "interaction"  # the weld whose wrench the interaction outputs are
 
 
+def find_weld(desc):
+    """`desc`'s weld :data:`WELD` between the hand and the robot (a LoopConstraint), or None."""
+    return next((c for c in desc.constraints if c.name == WELD and c.type == "weld"), None)
+
+
 def check_runnable(plant: Plant, arm: str) -> None:
     """Raise ArmrobotError naming what the unit's interface needs and `plant`'s description lacks
     (its outputs: motor angles L1Ang / L2Ang, which initialisation starts from, robot shoulder and
@@ -153,7 +158,7 @@ def check_runnable(plant: Plant, arm: str) -> None:
     missing = [f"arm.{c}" for c in ARM_COORDINATES if f"arm.{c}" not in plant.index]
     if missing:
         raise ArmrobotError(f"model {desc.name!r}: no arm coordinate(s) {', '.join(missing)}")
-    if not any(c.name == WELD and c.type == "weld" for c in desc.constraints):
+    if find_weld(desc) is None:
         raise ArmrobotError(f"model {desc.name!r}: no weld {WELD!r} between the hand and the robot")
 
 
