@@ -39,7 +39,7 @@ def _candidates() -> list[tuple[float, float]]:
             for a in np.radians([45, -45, 135, -135, 0, 180, 90, -90])]
 
 
-def _annotate(ax, label: Label, dx: float, dy: float, renderer):
+def _annotate(ax, label: Label, dx: float, dy: float, renderer) -> tuple[object, object]:
     """`label` annotated at offset (dx, dy) points from its point, with a leader line when
     that is beyond a marker's size; also its text box (pixels, padded)."""
     ann = ax.annotate(label.text, label.at, xytext=(dx, dy), textcoords="offset points", zorder=8,
@@ -105,7 +105,8 @@ def check_format(path: str | Path) -> None:
 
 def draw(desc: ModelDescription, values: dict[str, float], path: str | Path, force: bool = False,
          title: str | None = None, ghost: dict[str, float] | None = None) -> list[tuple[str, tuple[float, ...]]]:
-    """Write a PNG top view of `desc` at coordinate `values` (rad, m) to `path`;
+    """Write a top view of `desc` at coordinate `values` (rad, m) to `path` (any image format
+    matplotlib writes, told by the extension: :func:`check_format`);
     `ghost` draws a second pose (e.g. the start of a reach) faintly beneath. Labels
     never overlap (:func:`place_labels`); returns their text boxes (pixels)."""
     import matplotlib
@@ -165,7 +166,7 @@ def draw(desc: ModelDescription, values: dict[str, float], path: str | Path, for
                plt.Line2D([], [], ls="", marker="*", color="darkgreen", label="hand / hand rest")]
     if ghost is not None:
         handles.append(plt.Line2D([], [], lw=3, color="0.75", label="start pose"))
-    legend = ax.legend(handles=handles, loc="upper left", fontsize=8)
+    ax.legend(handles=handles, loc="upper left", fontsize=8)  # in the layout; its corner is chosen below
     ax.margins(0.12)
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
