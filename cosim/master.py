@@ -179,25 +179,7 @@ class Run:
 
             steps = tqdm(steps, unit="step", desc="cosim", disable=None, leave=False)
         started = time.perf_counter()
-        single_rate = all(lane.every == 1 for lane in lanes)
-        jacobi = ordering == "jacobi"
-        for k in steps:
-            t_next = t0 + (k + 1) * step
-            due = lanes if single_rate else [lane for lane in lanes if (k + 1) % lane.every == 0]
-            for lane in due:
-                lane.step(lane.last, lane.h)
-                lane.last = t_next
-                if not jacobi:
-                    lane.take(t_next)
-                    for push in lane.pushes:
-                        push()
-            if jacobi:
-                for lane in due:
-                    lane.take(t_next)
-                for lane in due:
-                    for push in lane.pushes:
-                        push()
-            history[k + 1] = row
+        _steps(lanes, steps, t0, step, ordering == "jacobi", row, history)
         index = {(lane.name, v): lane.offset + j for lane in lanes for j, v in enumerate(lane.variables)}
         values = history[:, [index[key] for key in columns]]
         self.wall = {"start": started - began, "steps": time.perf_counter() - started}
@@ -259,6 +241,32 @@ class _Lane:
         # _check_finite names the first bad value or finds none
         if not math.isfinite(sum(self.view)):
             _check_finite(self.name, t, self.variables, self.values)
+
+
+def _steps(lanes: list[_Lane], steps, t0: float, step: float, jacobi: bool, row: np.ndarray,
+           history: np.ndarray) -> None:
+    """The master's steps k of `steps` (master step `step`, s, from `t0`): every lane due steps
+    from its last time over its own h, then its values are read into the bus and pushed on, at
+    once (Gauss-Seidel) or after every due lane has stepped and been read (Jacobi); the bus
+    (`row`, a view of it) after step k is copied into ``history[k + 1]``."""
+    single_rate = all(lane.every == 1 for lane in lanes)
+    for k in steps:
+        t_next = t0 + (k + 1) * step
+        due = lanes if single_rate else [lane for lane in lanes if (k + 1) % lane.every == 0]
+        for lane in due:
+            lane.step(lane.last, lane.h)
+            lane.last = t_next
+            if not jacobi:
+                lane.take(t_next)
+                for push in lane.pushes:
+                    push()
+        if jacobi:
+            for lane in due:
+                lane.take(t_next)
+            for lane in due:
+                for push in lane.pushes:
+                    push()
+        history[k + 1] = row
 
 
 def _gather(source, positions: list[int], inputs, write: Callable[[], None]) -> Callable[[], None]:
