@@ -189,7 +189,7 @@ class Kernel:
         self.stepper = weakref.ref(fast)
         self.frictions = _frictions(unit)
         self.inputs = list(unit.inputs)
-        offset = np.asarray(eq.q_ref) - np.asarray(eq.S) @ np.asarray(eq.theta_ref)
+        offset = eq.offsets()
         independent = {plant.index[c]: k for k, c in enumerate(eq.coordinates)}
         head = [*eq.sigma, *(x for r in eq.mass for x in r), *(x for r in eq.gravity for x in r),
                 *plant.description.gravity]

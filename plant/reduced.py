@@ -131,6 +131,10 @@ class ReducedEquations:
         object.__setattr__(self, "_map", (np.asarray(self.q_ref, dtype=float) - S @ np.asarray(self.theta_ref), S.T,
                                           [self.names.index(c) for c in self.coordinates]))
 
+    def offsets(self) -> np.ndarray:
+        """q_ref − S θ_ref (rad, m): the full coordinates as offsets + S θ (one array per call)."""
+        return self._map[0].copy()
+
     def coordinates_at(self, theta: np.ndarray) -> np.ndarray:
         """Full coordinates (rad, m) at θ; θ may be (2,) or (samples, 2). The independent
         coordinates are θ itself, bit for bit (a state round trip is exact)."""

@@ -221,10 +221,10 @@ class ReducedStepper:
         # the ranged coordinates that move, as q_i = c0 + s1 θ1 + s2 θ2 (plain floats: checked every step);
         # public: the FMU binary's native kernel checks the same bounds
         eq = reduced.equations
-        offset = np.asarray(eq.q_ref) - np.asarray(eq.S) @ np.asarray(eq.theta_ref)
-        self.range_checks: list[tuple[int, float, float, float, float, float]] = [(i, c.range[0] - 1e-9, c.range[1] + 1e-9, float(offset[i]), *map(float, eq.S[i]))
-                        for i, c in enumerate(self.plant.coordinates)
-                        if c.range is not None and not c.locked and any(eq.S[i])]
+        offset = eq.offsets()
+        self.range_checks: list[tuple[int, float, float, float, float, float]] = [
+            (i, c.range[0] - 1e-9, c.range[1] + 1e-9, float(offset[i]), *map(float, eq.S[i]))
+            for i, c in enumerate(self.plant.coordinates) if c.range is not None and not c.locked and any(eq.S[i])]
 
     def set_state(self, q: np.ndarray, v: np.ndarray, time: float = 0.0, a: np.ndarray | None = None) -> None:
         """Start from the full state (q, q') at `time` (s); accelerations `a` are implied by the state."""
