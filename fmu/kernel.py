@@ -134,6 +134,7 @@ class Tree:
 
 
 def _with_ancestors(desc, bodies: set[str]) -> set[str]:
+    """`bodies` and every body between them and ground."""
     parent = {j.child: j.parent for j in desc.joints}
     out = set()
     for b in bodies:
@@ -194,13 +195,6 @@ class Kernel:
         head = [*eq.sigma, *(x for r in eq.mass for x in r), *(x for r in eq.gravity for x in r),
                 *plant.description.gravity]
         coords = [len(eq.names)] + [x for i, r in enumerate(eq.S) for x in (offset[i], *r, independent.get(i, -1))]
-        forces = [len(fast.reduced.forces.elements)]
-        for element, i, c0, s1, s2 in fast.reduced.forces.records():
-            if isinstance(element, JointFriction):
-                forces += [FRICTION, i, c0, s1, s2, element.viscous, element.coulomb, element.smoothing, 0.0, 0.0, 0.0]
-            else:
-                forces += [PASSIVE, i, c0, s1, s2, element.k_low, element.k_high, element.rate, element.q_low,
-                           element.q_high, element.damping]
         self.input_rows = []
         for name in self.inputs:
             (actuator, gain), = loads_from_outputs(plant, {name: 1.0}).items()
@@ -208,12 +202,7 @@ class Kernel:
             self.input_rows.append([vrs[name], gain, row, *fast.reduced.reduced_loads({actuator: 1.0})])
         ranges = [len(fast.range_checks)] + [x for _, low, high, c0, s1, s2 in fast.range_checks
                                               for x in (c0, s1, s2, low, high)]
-        affine = [0]
-        for name, kind, off, terms in affine_variables(plant):
-            if name in vrs:
-                affine[0] += 1
-                affine += [vrs[name], 0 if kind == "phi" else 1, off, len(terms), *(x for t in terms for x in t)]
-        self.static = [head, coords, forces, ranges, affine, self._tree(unit)]
+        self.static = [head, coords, _forces(fast), ranges, _affine(plant, vrs), self._tree(unit)]
 
     def _tree(self, unit) -> list[float]:
         """TREE, POSITIONS and WRENCH sections."""
@@ -243,6 +232,31 @@ class Kernel:
         else:
             out += [0]
         return out
+
+
+def _forces(fast: ReducedStepper) -> list[float]:
+    """FORCES section: per force element its code, coordinate row and map (c0, s1, s2), then six
+    parameters (friction: viscous N·m·s/rad, Coulomb N·m, smoothing rad/s; passive moment: its
+    k_low, k_high N·m, rate 1/rad, q_low, q_high rad, damping N·m·s/rad)."""
+    out = [len(fast.reduced.forces.elements)]
+    for element, i, c0, s1, s2 in fast.reduced.forces.records():
+        if isinstance(element, JointFriction):
+            out += [FRICTION, i, c0, s1, s2, element.viscous, element.coulomb, element.smoothing, 0.0, 0.0, 0.0]
+        else:
+            out += [PASSIVE, i, c0, s1, s2, element.k_low, element.k_high, element.rate, element.q_low,
+                    element.q_high, element.damping]
+    return out
+
+
+def _affine(plant, vrs: dict[str, int]) -> list[float]:
+    """AFFINE section: the FMU's variables among :func:`affine_variables` (by value reference
+    `vrs`), each as value reference, 0 angle (rad) / 1 rate (rad/s), offset and its terms."""
+    out = [0]
+    for name, kind, off, terms in affine_variables(plant):
+        if name in vrs:
+            out[0] += 1
+            out += [vrs[name], 0 if kind == "phi" else 1, off, len(terms), *(x for t in terms for x in t)]
+    return out
 
 
 def _frictions(unit) -> tuple:
