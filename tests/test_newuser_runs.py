@@ -89,7 +89,7 @@ def test_a_replay_refused_before_it_starts_creates_no_folder(plant, tmp_path, ca
 
 
 def test_a_controller_fmu_with_another_targets_reference_is_warned_about(plant, tmp_path, capsys):
-    from armrobot.verification.replay import fmu_reference
+    from armrobot.fmu.controllers import built_in_reference as fmu_reference
 
     other, own = tmp_path / "pd3.fmu", tmp_path / "pd_trial.fmu"
     assert main(["build-controller-fmu", "pd", "--target", "3", "--out", str(other)]) == 0
