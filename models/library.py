@@ -46,10 +46,10 @@ def coupled(robot: str, side: str = "right", parameters: str | Path | dict | Non
     fitted = module.fit(parameters, lengths["upper_arm"], lengths["forearm"] + lengths["hand"])
     if fit:
         _check_fit(robot, subject or Subject(), fitted)
-    unfitted = {} if fit else {k: {"given": parameters[k], "subject": fitted[k]} for k in module.FITTED
-                               if parameters[k] != fitted[k]}
-    if fit:
-        parameters = P.ParameterSet(fitted, f"{parameters.source} fitted to the subject")
+        parameters, unfitted = P.ParameterSet(fitted, f"{parameters.source} fitted to the subject"), {}
+    else:  # the lengths as given: those the fit would have set otherwise are recorded
+        unfitted = {k: {"given": parameters[k], "subject": fitted[k]} for k in module.FITTED
+                    if parameters[k] != fitted[k]}
     robot_desc = module.build(parameters)
     if side != robot_desc.side:
         robot_desc, arm = mirror(robot_desc), mirror(arm)
