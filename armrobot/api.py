@@ -187,14 +187,14 @@ class Verification:
 
     def write(self, out: str | Path, force: bool = False) -> list[Path]:
         """Write ``trials.csv`` and ``summary.json`` into folder `out` (kept unless `force`); returns their paths."""
-        from armrobot.errors import refuse_overwrite
+        from armrobot.errors import make_folder, refuse_overwrite
         from armrobot.verification import report
 
         out = Path(out)
         paths = [out / "trials.csv", out / "summary.json"]
         for p in paths:
             refuse_overwrite(p, force)
-        out.mkdir(parents=True, exist_ok=True)
+        make_folder(out)  # a file in its place: one OutputError line, as the commands' --out
         report.write_trials_csv(paths[0], self.trials)
         report.write_summary(paths[1], self.summary)
         return paths

@@ -114,3 +114,14 @@ def test_check_folder_creates_nothing(tmp_path):
     assert not (tmp_path / "a").exists()
     make_folder(tmp_path / "a" / "b")
     assert (tmp_path / "a" / "b").is_dir()
+
+
+def test_verification_write_below_a_file_is_one_output_error(tmp_path):
+    from armrobot.api import Verification
+    from armrobot.errors import OutputError
+
+    blocking = tmp_path / "results"
+    blocking.write_text("a file")
+    with pytest.raises(OutputError, match=f"{blocking / 'run'}: cannot write: {blocking} is a file, not a folder"):
+        Verification().write(blocking / "run")
+    assert blocking.read_text() == "a file"
