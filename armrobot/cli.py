@@ -325,7 +325,7 @@ def cmd_build_fmu(args) -> int:
 
 
 def cmd_draw(args) -> int:
-    from armrobot.errors import refuse_overwrite, write_file
+    from armrobot.errors import refuse_overwrite
     from armrobot.models.drawing import check_format, draw
     from armrobot.plant.assembly import Assembler
 
@@ -335,8 +335,7 @@ def cmd_draw(args) -> int:
     plant = _plant(desc)
     assembler = Assembler(plant, desc.independent_coordinates)
     q, _ = assembler.positions(plant.default_coordinates()[assembler.prescribed])
-    write_file(args.out, lambda tmp: draw(desc, dict(zip(plant.names, q)), tmp, force=True), args.force,
-               args.out.suffix)  # matplotlib tells the format by the temporary's extension
+    draw(desc, dict(zip(plant.names, q)), args.out, args.force)
     print(f"wrote {args.out}")
     return 0
 
@@ -378,12 +377,10 @@ def cmd_export_osim(args) -> int:
 def cmd_import_osim(args) -> int:
     from armrobot.errors import refuse_overwrite
     from armrobot.export.opensim_import import import_osim
-    from armrobot.models import save
 
     refuse_overwrite(args.out, args.force)  # before OpenSim reads the model
     like = _model(args) if args.model else None  # the model the file was exported from
-    desc = import_osim(args.osim, None, False, like)
-    save(desc, args.out, args.force)
+    desc = import_osim(args.osim, args.out, args.force, like)
     print(f"wrote {args.out} ({desc.name}: {len(desc.bodies)} bodies, {len(desc.joints)} joints, "
           f"{len(desc.constraints)} loop constraints, {len(desc.actuators)} actuators)")
     return 0

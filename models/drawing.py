@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import ArmrobotError, refuse_overwrite
+from armrobot.errors import ArmrobotError, refuse_overwrite, write_file
 
 from .description import ModelDescription
 from .interfaces import GROUND
@@ -106,7 +106,8 @@ def check_format(path: str | Path) -> None:
 def draw(desc: ModelDescription, values: dict[str, float], path: str | Path, force: bool = False,
          title: str | None = None, ghost: dict[str, float] | None = None) -> list[tuple[str, tuple[float, ...]]]:
     """Write a top view of `desc` at coordinate `values` (rad, m) to `path` (any image format
-    matplotlib writes, told by the extension: :func:`check_format`);
+    matplotlib writes, told by the extension: :func:`check_format`; written through
+    :func:`armrobot.errors.write_file`: an existing file is kept unless `force`);
     `ghost` draws a second pose (e.g. the start of a reach) faintly beneath. Labels
     never overlap (:func:`place_labels`); returns their text boxes (pixels)."""
     import matplotlib
@@ -185,6 +186,8 @@ def draw(desc: ModelDescription, values: dict[str, float], path: str | Path, for
                               half)
     taken = [Bbox.from_extents(x - half, y - half, x + half, y + half) for x, y in pixels]
     boxes = place_labels(ax, labels, [legend.get_window_extent(fig.canvas.get_renderer())] + taken)
-    fig.savefig(path, dpi=fig.dpi)
+    # complete or absent, folders created (errors.write_file); matplotlib tells the format by the
+    # temporary's extension, which is `path`'s
+    write_file(path, lambda temporary: fig.savefig(temporary, dpi=fig.dpi), force, path.suffix)
     plt.close(fig)
     return boxes
