@@ -17,5 +17,6 @@ def opensim() -> ModuleType:
         import opensim as osim
     except ImportError:
         raise ArmrobotError("the OpenSim export and import need OpenSim's Python package: "
-                            "pip install 'armrobot[opensim]' (or pip install opensim)") from None
+                            "pip install 'armrobot[opensim]' (from a checkout: pip install -e '.[opensim]'), "
+                            "or pip install opensim") from None
     return osim

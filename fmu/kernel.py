@@ -50,10 +50,11 @@ OFF, ON = ("0", "false", "no", "off"), ("1", "true", "yes", "on")  # ENVIRONMENT
 
 
 def setting() -> tuple[bool, str]:
-    """Whether the native kernel may run, from the environment variable ARMROBOT_FMU_KERNEL (unset:
-    on), and a warning for a value that is neither :data:`ON` nor :data:`OFF` (then on), else ''."""
+    """Whether the native kernel may run, from the environment variable ARMROBOT_FMU_KERNEL (unset
+    or empty, as a shell's `VAR=` leaves it: on), and a warning for a value that is neither
+    :data:`ON` nor :data:`OFF` (then on), else ''."""
     raw = os.environ.get(ENVIRONMENT)
-    if raw is None or raw.strip().lower() in ON:
+    if raw is None or not raw.strip() or raw.strip().lower() in ON:
         return True, ""
     if raw.strip().lower() in OFF:
         return False, ""

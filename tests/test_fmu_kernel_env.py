@@ -18,7 +18,7 @@ def test_off_values(value, monkeypatch):
     assert setting() == (False, "")
 
 
-@pytest.mark.parametrize("value", ["1", "true", "TRUE", "Yes", "on", None])
+@pytest.mark.parametrize("value", ["1", "true", "TRUE", "Yes", "on", "", " ", None])
 def test_on_values(value, monkeypatch):
     if value is None:
         monkeypatch.delenv(ENVIRONMENT, raising=False)
@@ -27,7 +27,7 @@ def test_on_values(value, monkeypatch):
     assert setting() == (True, "")
 
 
-@pytest.mark.parametrize("value", ["2", "disable", ""])
+@pytest.mark.parametrize("value", ["2", "disable", "o n"])
 def test_other_values_leave_it_on_with_a_warning_naming_variable_and_value(value, monkeypatch):
     monkeypatch.setenv(ENVIRONMENT, value)
     on, warning = setting()

@@ -304,8 +304,8 @@ def _warn_own_reference(controller: str, results: list[TrialResult]) -> None:
         print(f"armrobot: warning: --controller {controller} follows the reference built into it, not the trial's: "
               f"it is up to {max(off.values()):.3g}° from the recorded angles in {len(off)} of {len(results)} "
               f"trial(s) (e.g. {Path(first).name}), so the tracking errors measure that difference; replay with "
-              f"--controller pd (built per trial) or build the FMU with `armrobot build-controller-fmu pd --trial "
-              f"{first}`",
+              f"--controller pd or assist-as-needed (built per trial from its reference) or build the FMU for the "
+              f"trial (`armrobot build-controller-fmu KIND --trial {first}`)",
               file=sys.stderr)
 
 
