@@ -42,6 +42,7 @@ def coupled(robot: str, side: str = "right", parameters: str | Path | dict | Non
     arm = mobl_arms.build(subject, passive_moments)
     lengths = arm.metadata["subject"]["lengths"]
     parameters, fits = robot_parameters(robot, parameters)
+    P.check_names(parameters, module.SPECS, module.NAME)  # before the fit renames the set's source
     fit = fits if fit is None else fit
     fitted = module.fit(parameters, lengths["upper_arm"], lengths["forearm"] + lengths["hand"])
     if fit:

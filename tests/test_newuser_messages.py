@@ -65,7 +65,11 @@ def test_sweep_spelling_in_params_points_to_the_robot_names(capsys, tmp_path):
     path = _params(tmp_path, {"robot.L1": 0.3})
     err = _one_line_error(capsys, ["dof", "kinarm-exo-4link", "--params", path])
     assert "unknown parameter 'robot.L1' of kinarm-exo-4link: --params takes the robot's own names ('L1'); " \
-           "the 'robot.L1' spelling is for sweep grids" in err
+           "the 'robot.<name>' spelling is for sweep grids" in err
+    # a sweep spelling of a name the robot lacks, coupled to the arm: named before the fit renames the set
+    err = _one_line_error(capsys, ["dof", "kinarm-exo+arm", "--params", path])
+    assert err.startswith(f"armrobot: error: {path}: unknown parameter 'robot.L1' of kinarm-exo: --params takes the "
+                          "robot's own names (it has no 'L1'") and "armrobot params kinarm-exo" in err
 
 
 def test_dof_all_names_the_model_that_refused_the_params(capsys, tmp_path):

@@ -80,13 +80,22 @@ def _unknown(where: str, unknown: list[str], specs: dict[str, Spec], model: str)
     """The error for parameter names `specs` lacks: a sweep's ``robot.<name>`` spelling is
     pointed to the plain name, a misspelt name gets the closest ones, and the model is named."""
     of = f" of {model}" if model else ""
-    swept = [n for n in unknown if n.startswith("robot.") and n[len("robot."):] in specs]
-    if swept:
+    swept = [n for n in unknown if n.startswith("robot.")]
+    if swept:  # a sweep grid's spelling: point to the plain name, or to the closest plain ones
         plain = swept[0][len("robot."):]
+        name = (f"({plain!r})" if plain in specs else
+                f"(it has no {plain!r}{did_you_mean(plain, specs)}: `armrobot params {model or 'MODEL'}` lists them)")
         return DescriptionError(f"{where}: unknown parameter {swept[0]!r}{of}: --params takes the robot's own names "
-                                f"({plain!r}); the 'robot.{plain}' spelling is for sweep grids")
+                                f"{name}; the 'robot.<name>' spelling is for sweep grids")
     return DescriptionError(f"{where}: unknown parameter(s) {unknown}{of}{did_you_mean(unknown[0], specs)} "
                             f"(`armrobot params {model or 'MODEL'}` lists the {len(specs)} it takes)")
+
+
+def check_names(values: ParameterSet, specs: dict[str, Spec], model: str = "") -> None:
+    """Refuse a set with names `specs` lacks (DescriptionError naming its source and `model`)."""
+    unknown = sorted(set(values) - set(specs))
+    if unknown:
+        raise _unknown(values.source, unknown, specs, model)
 
 
 def read(source: str | Path | dict, specs: dict[str, Spec], model: str = "") -> dict[str, float]:
@@ -94,9 +103,7 @@ def read(source: str | Path | dict, specs: dict[str, Spec], model: str = "") -> 
     the builder of `model` (its name, for messages)."""
     values = load(source)
     where = values.source
-    unknown = sorted(set(values) - set(specs))
-    if unknown:
-        raise _unknown(where, unknown, specs, model)
+    check_names(values, specs, model)
     missing = [k for k in specs if k not in values]
     if missing:
         shown = ", ".join(missing[:5]) + (f" and {len(missing) - 5} more" if len(missing) > 5 else "")
