@@ -202,7 +202,7 @@ class Verification:
 
 def verify(paths: Iterable[str | Path] | None = None, model: str = "kinarm-exo", conditions: Sequence[int] = (1, 2, 3, 4),
            as_condition: int | None = None, side: str | None = None, jobs: int = 1, dask: str | None = None,
-           plant: str | None = None) -> Verification:
+           plant: str | None = None, robot: str = "own", via_fmu: bool = False) -> Verification:
     """The study's verification and validation (its Tables 4 and 5) over trial files.
 
     `paths`: files or folders (.c3d, .csv, .mot, .sto; default the bundled synthetic set);
@@ -211,17 +211,16 @@ def verify(paths: Iterable[str | Path] | None = None, model: str = "kinarm-exo",
     files that hold both. `jobs` local processes, or `dask` a Dask scheduler's address
     (``"local"``: a cluster started and closed here); the results do not depend on them.
     `plant` what the chains' forward steps integrate: ``reduced``, ``full`` or None (reduced
-    wherever its check passes).
+    wherever its check passes); `robot` ``own`` (each file's own 4-link parameters, else
+    `model`) or a bundled robot for every file; `via_fmu` the forward steps through FMUs.
     A path that does not exist raises :class:`armrobot.errors.TrialError` before any trial runs;
     a bad file is returned in ``failed`` with its error, the others are evaluated.
     """
     from armrobot.data.files import trial_files
-    from armrobot.verification import batch
     from armrobot.verification.synthetic import bundled_dir
-    from armrobot.verification.verification import evaluate_job, summarise
+    from armrobot.verification.verification import evaluate_trials, summarise
 
     files = trial_files([Path(p) for p in paths] if paths else [bundled_dir()])
-    job_list = [(str(f), model, as_condition, tuple(conditions), side, "own", plant) for f in files]
-    results = [r for r in batch.run(evaluate_job, job_list, jobs, dask) if r is not None]
-    good = [r for r in results if not r.error]
-    return Verification(good, [r for r in results if r.error], summarise(good))
+    good, failed = evaluate_trials(files, model, as_condition, tuple(conditions), side, robot, plant, via_fmu, jobs,
+                                   dask)
+    return Verification(good, failed, summarise(good))

@@ -205,9 +205,9 @@ def cmd_verify(args) -> int:
     from tqdm import tqdm
 
     from armrobot.data.files import trial_files
-    from armrobot.verification import batch, report
+    from armrobot.verification import report
     from armrobot.verification.synthetic import bundled_dir
-    from armrobot.verification.verification import evaluate_job, summarise
+    from armrobot.verification.verification import evaluate_trials, summarise
 
     try:
         conditions = tuple(int(c) for c in args.conditions.split(","))
@@ -228,15 +228,10 @@ def cmd_verify(args) -> int:
     if earlier and not args.force:
         raise ArmrobotError(f"{out}: holds results of an earlier run (e.g. {earlier[0].name}); use --force to overwrite")
     targets = [out / n for n in ("trials.csv", "summary.json")]
-    jobs = [(str(f), args.model, args.as_condition, conditions, args.side, args.robot, args.plant) for f in files]
     print(report.setup_line(args.robot, args.model, args.plant, args.via_fmu))
-    bar = dict(total=len(jobs), unit="trial", desc="verify", disable=None)
-    if args.via_fmu:  # the chains' forward steps through FMUs (verification/via_fmu.py)
-        from armrobot.verification.via_fmu import evaluate_job
-    results = batch.run(evaluate_job, jobs, args.jobs, args.dask, lambda xs: tqdm(xs, **bar))
-    results = [r for r in results if r is not None]
-    failed = [r for r in results if r.error]
-    good = [r for r in results if not r.error]
+    bar = dict(total=len(files), unit="trial", desc="verify", disable=None)
+    good, failed = evaluate_trials(files, args.model, args.as_condition, conditions, args.side, args.robot,
+                                   args.plant, args.via_fmu, args.jobs, args.dask, lambda xs: tqdm(xs, **bar))
     if not good:  # nothing to report: an earlier run's results in --out stay as they are
         for r in failed:
             print(f"armrobot: error: {r.error}", file=sys.stderr)

@@ -113,6 +113,24 @@ def evaluate_job(job: tuple) -> TrialResult | None:
     return evaluate(*job[:5], **job_options(job))
 
 
+def evaluate_trials(files: list[Path], model: str, as_condition: int | None, conditions: tuple[int, ...],
+                    side: str | None, robot: str = "own", plant: str | None = None, via_fmu: bool = False,
+                    jobs: int = 1, dask: str | None = None, progress=None) -> tuple[list[TrialResult], list[TrialResult]]:
+    """The study's chains over trial `files` as one batch (:func:`evaluate` per file, on `jobs`
+    local processes or the Dask scheduler `dask`; `via_fmu`: the forward steps through FMUs):
+    (the evaluated trials, the failed ones), each in file order. What ``armrobot verify`` and
+    :func:`armrobot.verify` run."""
+    from . import batch
+
+    if via_fmu:
+        from .via_fmu import evaluate_job as job
+    else:
+        job = evaluate_job
+    work = [(str(f), model, as_condition, tuple(conditions), side, robot, plant) for f in files]
+    results = [r for r in batch.run(job, work, jobs, dask, progress) if r is not None]
+    return [r for r in results if not r.error], [r for r in results if r.error]
+
+
 def job_options(job: tuple) -> dict:
     """The optional fields of a verify job (``robot``, ``plant``) as :func:`evaluate` keywords."""
     return dict(zip(("robot", "plant"), job[5:]))
