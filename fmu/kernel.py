@@ -19,7 +19,9 @@ wrench components. Otherwise the wrench stays a Python output (read through the 
 
 Set ``ARMROBOT_FMU_KERNEL=0`` (or false, no, off, in any case) in the importer's environment
 to run every call in Python; 1, true, yes, on or no variable: the kernel runs; any other value
-leaves it on, and each instance logs a warning naming it (:func:`setting`).
+leaves it on, and each instance logs a warning naming it (:func:`setting`). The binary asks
+once per instance: an instance without a kernel (disabled, or the full plant) answers
+:data:`NEVER` and is not asked again.
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ from .unit import HAND_OUTPUTS, WRENCH_OUTPUTS, find_weld
 
 VERSION = 1
 ENVIRONMENT = "ARMROBOT_FMU_KERNEL"
+NEVER = b"\0"  # pack's answer for an instance that can have no kernel (full plant, disabled): the binary stops asking
 # record codes, as fmu/native/kernel.c's FORCE_* and MOTION_* (the blob carries them as doubles)
 FRICTION, PASSIVE = 0, 1
 FIXED, TURN, SLIDE = 0, 1, 2
@@ -266,11 +269,14 @@ def _frictions(unit) -> tuple:
 
 
 def pack(unit, cache: dict) -> bytes:
-    """The kernel of `unit` at its current state, or b'' when the unit has none (not initialised,
-    the full plant, or disabled); `cache` keeps the static part between calls."""
+    """The kernel of `unit` at its current state; b'' when it has none now (not initialised, a
+    parameter change pending), :data:`NEVER` when it can have none (the full plant, or the
+    kernel disabled when the binary first asks); `cache` keeps the static part between calls."""
+    if unit.build.get("plant") != "reduced" or not enabled():
+        return NEVER
     # a tunable parameter changed: Python takes the next step (it retunes first); retuned here,
     # the outputs read before that step (the weld wrench) would already be the new friction's
-    if not (enabled() and unit.started and unit.plant is not None and isinstance(unit.fast, ReducedStepper)
+    if not (unit.started and unit.plant is not None and isinstance(unit.fast, ReducedStepper)
             and unit.fast.x is not None) or unit.dirty:
         return b""
     kernel = cache.get("kernel")

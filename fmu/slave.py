@@ -216,9 +216,10 @@ class Slave:
         except Exception as e:
             self.log.append((WARNING, "logStatusWarning", f"armrobot FMU: native kernel off: {e}"))
             blob = EMPTY
-        if bool(blob) != self._kernel_on:
-            self._kernel_on = bool(blob)
-            self._info("native kernel on: the binary steps the reduced plant" if blob else "native kernel off")
+        on = len(blob) > 1  # NEVER (one byte) and b'' are both "no kernel"
+        if on != self._kernel_on:
+            self._kernel_on = on
+            self._info("native kernel on: the binary steps the reduced plant" if on else "native kernel off")
         return OK, blob
 
     def kernel_sync(self, data: bytes) -> tuple[int, bytes]:

@@ -23,7 +23,8 @@ struct Bridge {
     void *environment;
     char *strings; /* the last string values got, NUL-separated */
     const char **string_values;
-    int has_kernel; /* the slave has a kernel() method (an older slave has none) */
+    int has_kernel; /* ask the slave for a kernel: it has a kernel() method (an older slave has none) and has not
+                       said this instance can have none (the full plant, the kernel disabled) */
     Kernel *kernel; /* the native kernel, NULL when inactive: every call goes to Python */
     int dirty;      /* the kernel's state changed since it was loaded: Python must be synced */
     char refused[512]; /* why the last blob was refused: the same reason is logged once, not per call */
@@ -260,7 +261,9 @@ static void load_kernel(Bridge *b)
     void *blob;
     size_t size;
     int s = call_slave_with(b, "kernel", &blob, &size, "");
-    if (s <= STATUS_WARNING && size > 0) {
+    if (s <= STATUS_WARNING && size == 1) { /* this instance can have no kernel (full plant, disabled): stop asking */
+        b->has_kernel = 0;
+    } else if (s <= STATUS_WARNING && size > 0) {
         char why[sizeof b->refused], message[sizeof b->refused + 64];
         b->kernel = kernel_load(blob, size, why, sizeof why);
         if (!b->kernel && strcmp(why, b->refused) != 0) {
