@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import OutputExistsError
+from armrobot.errors import OutputExistsError, make_folder, writing
 from armrobot.models.description import ModelDescription
 from armrobot.models.interfaces import GROUND, Frame
 from armrobot.models.joints import ROTATION, TRANSLATION, Coordinate, Joint
@@ -615,9 +615,10 @@ def export_modelica(desc: ModelDescription, out: str | Path, force: bool = False
     files = package_files(desc, out.resolve().name)
     if out.exists() and any(out.iterdir()) and not force:
         raise OutputExistsError(f"{out}: exists and is not empty; use --force to overwrite")
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out)  # a file in the way or no permission: one line naming the folder
     written = []
     for name, text in files.items():
-        (out / name).write_text(text)
+        with writing(out / name):
+            (out / name).write_text(text)
         written.append(out / name)
     return written

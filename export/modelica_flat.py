@@ -19,7 +19,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from armrobot.errors import ArmrobotError, refuse_overwrite
+from armrobot.errors import ArmrobotError, write_file
 from armrobot.models.description import ModelDescription
 from armrobot.models.forces import JointFriction, PassiveMoment
 from armrobot.plant import channels
@@ -196,8 +196,4 @@ def write_flat(desc: ModelDescription, out_dir: str | Path, force: bool = False)
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise ArmrobotError(f"{out_dir}: is a file, not a folder")
-    path = out_dir / f"{name}.mo"
-    refuse_overwrite(path, force)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
-    return path
+    return write_file(out_dir / f"{name}.mo", lambda temporary: temporary.write_text(text), force)

@@ -89,7 +89,9 @@ def test_export_modelica_below_a_file_is_one_line(tmp_path, capsys, flat):
     blocking = tmp_path / "afile"
     blocking.write_text("mine")
     err = _one_line_error(capsys, ["export-modelica", "kinarm-exo-4link", *flat, "--out", str(blocking / "pkg")])
-    assert f"{blocking / 'pkg'}: cannot write" in err and blocking.read_text() == "mine"
+    # the folder, or the flat model's file in it, named in one line; the user's file untouched
+    assert err.startswith(f"armrobot: error: {blocking / 'pkg'}") and ": cannot write: " in err
+    assert blocking.read_text() == "mine"
 
 
 @pytest.mark.parametrize("argv", [["verify", "TRIAL"], ["generate-data"], ["sweep", "SWEEP"]])
