@@ -345,19 +345,15 @@ def cmd_describe(args) -> int:
 
 
 def cmd_export_modelica(args) -> int:
-    from armrobot.errors import writing
-
     desc = _model(args)
     if args.flat:
         from armrobot.export.modelica_flat import write_flat
 
-        with writing(args.out):  # a file where the package folder goes: one line
-            print(f"wrote {write_flat(desc, args.out, args.force)} (flat Modelica model of the exact reduced plant)")
+        print(f"wrote {write_flat(desc, args.out, args.force)} (flat Modelica model of the exact reduced plant)")
         return 0
     from armrobot.export.modelica import export_modelica
 
-    with writing(args.out):
-        files = export_modelica(desc, args.out, args.force)
+    files = export_modelica(desc, args.out, args.force)
     print(f"wrote {len(files)} file(s) to {args.out} (Modelica package, MSL 4.0.0 MultiBody)")
     return 0
 
