@@ -400,6 +400,10 @@ def cmd_sweep(args) -> int:
     rows = sweep.run(spec, files, args.jobs, args.dask, lambda xs: tqdm(xs, total=runs, unit="run", desc="sweep",
                                                                         disable=None))
     good = [(p, r) for p, r in rows if not r.error]
+    if not good:  # as verify and replay: nothing to tabulate, an earlier sweep.csv stays
+        for _, r in rows:
+            print(f"armrobot: error: {r.error}", file=sys.stderr)
+        raise ArmrobotError(f"no run succeeded: all {len(rows)} run(s) failed (above); nothing written to {out}")
     make_folder(out, f"--out {out}")
     count = sweep.write_table(target, list(spec.grid), good, args.force)
     print("\n".join(sweep.summary_lines(list(spec.grid), good)))

@@ -79,3 +79,17 @@ def test_bad_sweep_files_and_points_are_named(tmp_path, capsys):
     err = capsys.readouterr().err
     assert f"{TRIAL}: " in err and "parameter 'L1' = 5 m is outside its allowed range" in err
     assert len(_table(tmp_path / "out" / "sweep.csv")) == 4  # the good point is in the table
+
+
+def test_a_sweep_whose_every_run_fails_writes_nothing_and_keeps_an_earlier_table(tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time,Right_L1Ang,Right_L2Ang\n0.0,nan,1.5\n0.001,0.0,1.5\n")
+    spec = tmp_path / "sweep.json"
+    spec.write_text(json.dumps({"trials": [str(bad)], "conditions": [1], "grid": {"subject.height": [1.7]}}))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "sweep.csv").write_text("an earlier sweep")
+    assert main(["sweep", str(spec), "--out", str(out), "--force"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "bad.csv" in err[0] and err[-1].startswith("armrobot: error: no run succeeded: all 1 run(s) failed")
+    assert (out / "sweep.csv").read_text() == "an earlier sweep"
