@@ -38,10 +38,10 @@ from armrobot.errors import OutputExistsError, make_folder, writing
 from armrobot.models.description import ModelDescription
 from armrobot.models.interfaces import GROUND, Frame
 from armrobot.models.joints import ROTATION, TRANSLATION, Coordinate, Joint
+from armrobot.plant.system import joint_order
 
 from .naming import CoordinateMap, ExportError, actuator_name, coordinate_maps, motor_name
 from .neutral import assembled_defaults
-from .tree import tree_order
 
 MB = "Modelica.Mechanics.MultiBody"
 WORLD, BODY = f"{MB}.World", f"{MB}.Parts.Body"
@@ -181,7 +181,7 @@ class _Plant:
 
     # -- joints --------------------------------------------------------------------------------
     def joints(self) -> None:
-        for j in tree_order(self.desc):  # parents first, so that every parent frame exists
+        for j in joint_order(self.desc):  # parents first, so that every parent frame exists
             self.joint(j)
 
     def joint(self, j: Joint) -> None:

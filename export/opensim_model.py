@@ -37,12 +37,12 @@ from armrobot.models.description import ModelDescription
 from armrobot.models.forces import JointFriction, PassiveMoment
 from armrobot.models.interfaces import GROUND, Frame, z_to
 from armrobot.models.joints import ROTATION, TRANSLATION, Joint
+from armrobot.plant.system import joint_order
 
 from .opensim_package import opensim
 from .frames import euler_xyz, rotation_z
 from .naming import CoordinateMap, ExportError, actuator_name, coordinate_maps
 from .neutral import assembled_defaults
-from .tree import tree_order
 
 osim = opensim()  # an optional dependency: a clear line when it is missing
 
@@ -256,7 +256,7 @@ def to_opensim(desc: ModelDescription) -> osim.Model:
     for b in desc.bodies:
         frames[b.name] = _body(desc, b.name)
         model.addBody(frames[b.name])
-    for j in tree_order(desc):
+    for j in joint_order(desc):
         # a joint OpenSim cannot take in one piece: one-motion joints through massless bodies
         for piece, body in split(j):
             if body is not None:
