@@ -280,7 +280,7 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
     summary = summarise(results)
     write_trials_csv(out / "trials.csv", results, METRICS)
     write_summary(out / "summary.json", summary)
-    written = figures(out, results) if results else []
+    written = figures(out, results)
     for line in table(summary):
         print(line)
     print(f"{len(results)} trial(s) replayed; wrote {out / 'trials.csv'}, {out / 'summary.json'} and "
