@@ -524,12 +524,7 @@ class LoopConstraints:
     def __init__(self, plant: Plant):
         self.plant = plant
         self.system = SteppingPlant(plant, planar=False)  # the plant's rows: every closure in 3-D
-        mbs = self.system.mbs
-        self._solver = exu.MainSolverStatic()
-        settings = exu.SimulationSettings()
-        settings.solution.file.write = False
-        with quiet():
-            self._solver.InitializeSolver(mbs, settings)
+        self._solver = self.system._evaluator()
         self.rows = [r for r in plant.rows if not r.name.endswith(".locked")]
         self._ae = self.system.n + self.system.constrained_rows()
         self._q = None
