@@ -154,8 +154,11 @@ def plane_normal(desc: ModelDescription, c: LoopConstraint, poses: dict[str, Pos
 
 def planar_slides(desc: ModelDescription, c: LoopConstraint) -> tuple[str, ...]:
     """The coordinates of a planar loop that slide along its normal: a 3-D closure needs them
-    (cylindrical joints' slides), in planar motion they keep their value."""
-    return tuple(coord.name for coord, _ in _loop_axes(desc, c, body_poses(desc)) if coord.kind != ROTATION)
+    (cylindrical joints' slides), in planar motion they keep their value. Read from the joints
+    alone: unlike :func:`_loop_axes`, no poses (every stepping plant asks, for each planar loop)."""
+    on_loop = loop_joints(desc, c.body_a, c.body_b)
+    return tuple(coord.name for j in desc.joints if j.name in on_loop for coord in j.coordinates
+                 if not coord.locked and coord.kind != ROTATION)
 
 
 def check_planar_loops(desc: ModelDescription, fail) -> None:
