@@ -60,10 +60,10 @@ class Slave:
     """One FMU instance: the co-simulation unit behind the FMI calls."""
 
     def __init__(self, resources: str, instance_name: str, fmi_version: int, logging_on: bool):
-        from .unit import PlantUnit, value_references  # needs numpy & co: imported once they are checked
+        from .unit import PlantUnit  # needs numpy & co: imported once they are checked
 
         self.unit = PlantUnit(resources)
-        self.variables = value_references(self.unit.build)
+        self.variables = self.unit.references
         self.fmi_version = fmi_version
         self.logging_on = logging_on
         self.log = deque()

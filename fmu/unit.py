@@ -174,8 +174,9 @@ class PlantUnit:
         self._description_checked = hashlib.sha256(text.encode()).hexdigest() == self.build.get("description_sha256")
         reduced = resources / REDUCED_FILE
         self._reduced_equations = json.loads(reduced.read_text()) if self.build.get("plant") == "reduced" else None
-        self.variables = {v.name: v for v in interface(self.build)}
-        self.value_reference = {v.name: vr for vr, v in value_references(self.build).items()}
+        self.references = value_references(self.build)  # value reference -> variable (the slave's too)
+        self.variables = {v.name: v for v in self.references.values()}
+        self.value_reference = {v.name: vr for vr, v in self.references.items()}
         self.inputs = [n for n, v in self.variables.items() if v.causality == "input"]
         self.reset()
 
