@@ -205,7 +205,7 @@ def cmd_verify(args) -> int:
     from tqdm import tqdm
 
     from armrobot.data.files import trial_files
-    from armrobot.verification import report
+    from armrobot.verification import batch, report
     from armrobot.verification.synthetic import bundled_dir
     from armrobot.verification.verification import evaluate_trials, summarise
 
@@ -232,10 +232,8 @@ def cmd_verify(args) -> int:
     bar = dict(total=len(files), unit="trial", desc="verify", disable=None)
     good, failed = evaluate_trials(files, args.model, args.as_condition, conditions, args.side, args.robot,
                                    args.plant, args.via_fmu, args.jobs, args.dask, lambda xs: tqdm(xs, **bar))
-    if not good:  # nothing to report: an earlier run's results in --out stay as they are
-        for r in failed:
-            print(f"armrobot: error: {r.error}", file=sys.stderr)
-        raise ArmrobotError(_nothing_evaluated(len(files), len(failed), conditions, out))
+    batch.require_success(len(good), [r.error for r in failed], _nothing_evaluated(len(files), len(failed),
+                                                                                 conditions, out))
     make_folder(out, f"--out {out}")
     summary = summarise(good)
     print()
@@ -258,8 +256,7 @@ def cmd_verify(args) -> int:
     for r in good:
         for note in r.notes:
             print(f"armrobot: note: {r.file}: {note}", file=sys.stderr)
-    for r in failed:
-        print(f"armrobot: error: {r.error}", file=sys.stderr)
+    batch.report_errors(r.error for r in failed)
     return 2 if failed else 0
 
 
@@ -383,7 +380,7 @@ def cmd_sweep(args) -> int:
 
     from armrobot.data.files import trial_files
     from armrobot.errors import refuse_overwrite
-    from armrobot.verification import sweep
+    from armrobot.verification import batch, sweep
     from armrobot.verification.synthetic import bundled_dir
 
     spec = sweep.read_spec(args.spec)
@@ -400,18 +397,14 @@ def cmd_sweep(args) -> int:
     rows = sweep.run(spec, files, args.jobs, args.dask, lambda xs: tqdm(xs, total=runs, unit="run", desc="sweep",
                                                                         disable=None))
     good = [(p, r) for p, r in rows if not r.error]
-    if not good:  # as verify and replay: nothing to tabulate, an earlier sweep.csv stays
-        for _, r in rows:
-            print(f"armrobot: error: {r.error}", file=sys.stderr)
-        raise ArmrobotError(f"no run succeeded: all {len(rows)} run(s) failed (above); nothing written to {out}")
+    batch.require_success(len(good), [r.error for _, r in rows],
+                          f"no run succeeded: all {len(rows)} run(s) failed (above); nothing written to {out}")
     make_folder(out, f"--out {out}")
     count = sweep.write_table(target, list(spec.grid), good, args.force)
     print("\n".join(sweep.summary_lines(list(spec.grid), good)))
     print(f"{len(good)} run(s) of {points} point(s) × {len(files)} trial file(s); "
           f"wrote {target} ({count} rows)")
-    for _, r in rows:
-        if r.error:
-            print(f"armrobot: error: {r.error}", file=sys.stderr)
+    batch.report_errors(r.error for _, r in rows if r.error)
     return 2 if len(good) < len(rows) else 0
 
 

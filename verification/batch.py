@@ -19,6 +19,7 @@ from __future__ import annotations
 import logging
 import os
 import socket
+import sys
 from contextlib import contextmanager
 from typing import Any, Callable, Iterable, Iterator
 
@@ -28,6 +29,20 @@ LOCAL = "local"
 RETRIES = 2            # an exception in a job (not a lost worker: that is resubmitted anyway)
 LOCAL_WORKERS = 2      # --dask local: one single-threaded worker process per core of a 2-core machine
 Progress = Callable[[Iterable], Iterable]
+
+
+def report_errors(messages: Iterable[str]) -> None:
+    """Each failed job's one-line message on stderr, as the CLI prints an error."""
+    for message in messages:
+        print(f"armrobot: error: {message}", file=sys.stderr)
+
+
+def require_success(succeeded: int, errors: Iterable[str], line: str) -> None:
+    """When no job of a batch succeeded (`succeeded` 0): each job's error (:func:`report_errors`),
+    then ArmrobotError `line`, raised before anything is written so an earlier run's outputs stay."""
+    if not succeeded:
+        report_errors(errors)
+        raise ArmrobotError(line)
 
 
 def run(function: Callable[[Any], Any], jobs: list, processes: int = 1, dask: str | None = None,

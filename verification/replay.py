@@ -272,10 +272,7 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
                      lambda xs: tqdm(xs, total=len(jobs), unit="trial", desc="replay", disable=None))
     results = [r for r in done if r.error is None]
     failed = [r.error for r in done if r.error is not None]
-    if not results:  # nothing to report: an earlier replay's results in `out` stay as they are
-        for message in failed:
-            print(f"armrobot: error: {message}", file=sys.stderr)
-        raise ArmrobotError(f"no trial replayed: all {len(failed)} failed; nothing written to {out}")
+    batch.require_success(len(results), failed, f"no trial replayed: all {len(failed)} failed; nothing written to {out}")
     make_folder(out, f"--out {out}")
     summary = summarise(results)
     write_trials_csv(out / "trials.csv", results, METRICS)
@@ -291,8 +288,7 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
         print(f"armrobot: warning: {len(coupled)} trial(s) of conditions 2-4 (arm coupled, e.g. "
               f"{Path(coupled[0].file).name}) replayed through the robot-only --plant {plant}: the arm's loads are "
               f"left out (build the plant with `armrobot build-fmu --model ROBOT+arm`)", file=sys.stderr)
-    for message in failed:
-        print(f"armrobot: error: {message}", file=sys.stderr)
+    batch.report_errors(failed)
     return 2 if failed else 0
 
 
