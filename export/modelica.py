@@ -38,6 +38,7 @@ from armrobot.errors import OutputExistsError, make_folder, writing
 from armrobot.models.description import ModelDescription
 from armrobot.models.interfaces import GROUND, Frame
 from armrobot.models.joints import ROTATION, TRANSLATION, Coordinate, Joint
+from armrobot.plant import channels
 from armrobot.plant.system import joint_order
 
 from .naming import CoordinateMap, ExportError, actuator_name, coordinate_maps, motor_name
@@ -349,7 +350,7 @@ def signals(desc: ModelDescription, plant: _Plant) -> list[Signal]:
     maps = plant.maps
     out: list[Signal] = []
     motors = _motor_coordinates(desc)
-    pre = "robot." if any(o.name == "robot.L1Ang" for o in desc.outputs) else ""
+    pre = channels.robot_prefix(desc)
     for a in desc.actuators:
         c = desc.coordinate(a.coordinate)
         unit, rate, load = _rate_unit(c.kind)
