@@ -237,9 +237,10 @@ class _Plant:
             raise ExportError(f"joint {j.name!r}: a force element on a cylindrical joint's coordinate is not exported")
         axis = np.asarray(turn.axis, float) / np.linalg.norm(turn.axis)
         sign = float(np.sign(np.dot(axis, slide.axis)))
+        phi, w = self._start(turn)
         # Cylindrical slides along +n: a slide axis opposite to the turn's reads s = -q
         name = self.add(CYLINDRICAL, j.name, "joint", f"coordinates '{turn.name}', '{slide.name}' of joint '{j.name}'",
-                        n=vec(axis), phi=self._start(turn)[0], w=self._start(turn)[1],
+                        n=vec(axis), phi=phi, w=w,
                         s=f"(start={num(sign * self.values[slide.name])}, fixed=false)")
         self.coordinate[turn.name] = (f"{name}.phi", f"{name}.w", None)
         self.coordinate[slide.name] = (linear([(sign, f"{name}.s")]), linear([(sign, f"{name}.v")]), None)
