@@ -206,7 +206,9 @@ class Kernel:
             self.input_rows.append([vrs[name], gain, row, *fast.reduced.reduced_loads({actuator: 1.0})])
         ranges = [len(fast.range_checks)] + [x for _, low, high, c0, s1, s2 in fast.range_checks
                                               for x in (c0, s1, s2, low, high)]
-        self.static = [head, coords, _forces(fast), ranges, _affine(plant, vrs), self._tree(unit)]
+        # packed once: the sections before the inputs and those after them (the inputs' values move)
+        self.before_inputs = _doubles([*head, *coords, *_forces(fast)])
+        self.after_inputs = _doubles([*ranges, *_affine(plant, vrs), *self._tree(unit)])
 
     def _tree(self, unit) -> list[float]:
         """TREE, POSITIONS and WRENCH sections."""
@@ -287,8 +289,12 @@ def pack(unit, cache: dict) -> bytes:
     applied = unit.applied_inputs
     for name, (vr, gain, row, s1, s2) in zip(kernel.inputs, kernel.input_rows):
         inputs += [vr, float(unit.values[name]), float(applied.get(name, 0.0)), gain, row, s1, s2]
-    head, coords, forces, ranges, affine, tree = kernel.static
-    values = [VERSION, unit.time, *fast.x, fast.max_step, *head, *coords, *forces, *inputs, *ranges, *affine, *tree]
+    return (_doubles([VERSION, unit.time, *fast.x, fast.max_step]) + kernel.before_inputs + _doubles(inputs)
+            + kernel.after_inputs)
+
+
+def _doubles(values: list[float]) -> bytes:
+    """`values` as the blob's float64s."""
     return struct.pack(f"{len(values)}d", *values)
 
 
