@@ -518,7 +518,8 @@ def _couplers_text() -> str:
                                                             ("Translational", "slide", "m", "s", "f")))
 
 
-def _plant_text(desc: ModelDescription, package: str) -> tuple[str, list[Signal]]:
+def _plant_text(desc: ModelDescription, package: str) -> tuple[str, list[Signal], dict]:
+    """Plant.mo's text, its signals and their connector tree (:func:`_connector_tree`)."""
     p = _Plant(desc)
     g = np.asarray(desc.gravity, float)
     gn = float(np.linalg.norm(g))
@@ -549,7 +550,7 @@ def _plant_text(desc: ModelDescription, package: str) -> tuple[str, list[Signal]
             f"{body}\nequation\n{eqs}\n  annotation(Documentation(info=\"<html><p>Generated from the armrobot model "
             f"description '{desc.name}' ({desc.side} side); do not edit by hand, re-export instead.</p></html>\"));\n"
             "end Plant;\n")
-    return text, sigs
+    return text, sigs, tree
 
 
 def ident_path(path: str) -> str:
@@ -592,7 +593,7 @@ def package_files(desc: ModelDescription, package: str) -> dict[str, str]:
     """The package's files (relative path -> text) for `desc` under the name `package`."""
     if ident(package) != package:
         raise ExportError(f"package name {package!r} is not a Modelica identifier (letters, digits, _)")
-    plant, sigs = _plant_text(desc, package)
+    plant, sigs, tree = _plant_text(desc, package)
     files = {
         "package.mo": (f"package {package} \"{desc.name} ({desc.side}) as a Modelica MultiBody model (armrobot export)\"\n"
                        "  annotation(uses(Modelica(version=\"4.0.0\")), Documentation(info=\"<html><p>Exported by "
@@ -600,7 +601,7 @@ def package_files(desc: ModelDescription, package: str) -> dict[str, str]:
                        "armrobot's FMU; Examples.ConstantTorque: a run.</p></html>\"));\n"
                        f"end {package};\n"),
         "package.order": "Interfaces\nComponents\nPlant\nExamples\n",
-        "Interfaces.mo": _interfaces(package, _connector_tree(sigs)),
+        "Interfaces.mo": _interfaces(package, tree),
         "Components.mo": COMPONENTS.format(package=package, couplers=_couplers_text()),
         "Plant.mo": plant,
         "Examples.mo": _examples(desc, package, sigs),
