@@ -38,9 +38,10 @@ examples:
 def _subject(args):
     from armrobot.models.arms.anthropometry import Subject
 
+    given = {k: getattr(args, k) for k in ("sex", "height", "mass") if getattr(args, k) is not None}
     lengths = tuple((k, v) for k, v in (("upper_arm", args.upper_arm), ("forearm", args.forearm),
                                         ("hand", args.hand)) if v is not None)
-    return Subject(args.sex, args.height, args.mass, lengths)
+    return Subject(**given, lengths=lengths)  # the options not given keep Subject's defaults (the study's subject)
 
 
 def _model(args, name: str | None = None, side: str | None = None):
@@ -284,7 +285,7 @@ def _subject_options(args) -> list[str]:
     from armrobot.models.arms.anthropometry import Subject
 
     default = Subject()
-    given = [f"--{o}" for o in ("sex", "height", "mass") if getattr(args, o) != getattr(default, o)]
+    given = [f"--{o}" for o in ("sex", "height", "mass") if getattr(args, o) not in (None, getattr(default, o))]
     return given + [f"--{o.replace('_', '-')}" for o in ("upper_arm", "forearm", "hand") if getattr(args, o) is not None]
 
 
@@ -648,9 +649,9 @@ def parser() -> argparse.ArgumentParser:
         s.add_argument("--params", type=Path, help="robot parameters (JSON), all or some: the others keep their "
                                                    "bundled values (`armrobot params MODEL` writes the full set)")
         arm = s.add_argument_group("subject (models with an arm, e.g. kinarm-exo+arm)")
-        arm.add_argument("--sex", choices=("male", "female"), default="male")
-        arm.add_argument("--height", type=float, default=1.82, help="stature (m), default 1.82")
-        arm.add_argument("--mass", type=float, default=82.0, help="body mass (kg), default 82")
+        arm.add_argument("--sex", choices=("male", "female"))  # no defaults here: Subject's are the model's
+        arm.add_argument("--height", type=float, help="stature (m), default 1.82")
+        arm.add_argument("--mass", type=float, help="body mass (kg), default 82")
         for seg in ("upper-arm", "forearm", "hand"):
             arm.add_argument(f"--{seg}", type=float, help=f"measured {seg} length (m), replaces the scaled one")
         arm.add_argument("--passive-moments", action="store_true", help="add passive joint moments to the arm")
