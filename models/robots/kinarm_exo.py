@@ -70,12 +70,12 @@ MOTOR1_RANGE_DEG, MOTOR2_RANGE_DEG, ELBOW_RANGE_DEG = (-40, 100), (10, 170), (0,
 DEAD_CENTRE_MARGIN_DEG = 1.0  # a parallelogram closer than this to a dead centre within its motor's range is refused
 
 
-FITTED = ("upper_arm_length", "forearm_length")  # the lengths fit() sets
+FITTED = ("upper_arm_length", "forearm_length")  # the lengths fit() sets: shoulder–elbow, elbow–hand rest
 
 
 def fit(parameters: dict, upper_arm: float, hand_rest: float) -> dict:
     """The parameter set with its lengths set to a subject's: shoulder–elbow and elbow–hand-rest (m)."""
-    return {**parameters, "upper_arm_length": upper_arm, "forearm_length": hand_rest}
+    return {**parameters, **dict(zip(FITTED, (upper_arm, hand_rest)))}
 
 
 def _dead_centre(crank_deg: float, ground_deg: float, motor_range: tuple[float, float]) -> float | None:

@@ -66,12 +66,12 @@ def kinarm_outputs(shoulder: str, forearm: str, forearm_offset: float, elbow: st
     ) + JOINT_TORQUES
 
 
-FITTED = ("L1", "L2")  # the lengths fit() sets
+FITTED = ("L1", "L2")  # the lengths fit() sets: shoulder–elbow, elbow–hand rest
 
 
 def fit(parameters: dict, upper_arm: float, hand_rest: float) -> dict:
     """The parameter set with its lengths set to a subject's: shoulder–elbow and elbow–hand-rest (m)."""
-    return {**parameters, "L1": upper_arm, "L2": hand_rest}
+    return {**parameters, **dict(zip(FITTED, (upper_arm, hand_rest)))}
 
 
 def _check_dead_centre(angle: float, where: str) -> None:
