@@ -208,7 +208,7 @@ def cmd_verify(args) -> int:
     from armrobot.data.files import trial_files
     from armrobot.verification import batch, report
     from armrobot.verification.synthetic import bundled_dir
-    from armrobot.verification.verification import evaluate_trials, summarise
+    from armrobot.verification.verification import check_robot, evaluate_trials, summarise
 
     try:
         conditions = tuple(int(c) for c in args.conditions.split(","))
@@ -216,9 +216,7 @@ def cmd_verify(args) -> int:
         conditions = ()
     if not conditions or not set(conditions) <= {1, 2, 3, 4}:
         raise ArmrobotError(f"--conditions: expected numbers from 1 to 4 separated by commas, got {args.conditions!r}")
-    from armrobot.models.library import ROBOTS
-    if args.robot != "own" and args.robot not in ROBOTS:
-        raise ArmrobotError(f"--robot {args.robot!r}: expected own or a bundled robot ({', '.join(ROBOTS)})")
+    check_robot(args.robot, "--robot")
     out = Path(args.out)
     check_out_folder(out)
     files = trial_files(args.paths or [bundled_dir()], exclude=out)

@@ -32,7 +32,7 @@ from armrobot.models.forces import JointFriction
 from armrobot.names import did_you_mean
 
 from . import batch
-from .verification import TrialResult, evaluate
+from .verification import TrialResult, check_robot, evaluate
 
 SUBJECT_FIELDS = {"sex": str, "height": float, "mass": float}
 FRICTION_KINDS = ("viscous", "coulomb")
@@ -153,8 +153,7 @@ def _check_robot_names(where: str, grid: dict, model: str, robot: str) -> None:
 
     if model not in library.ROBOTS:
         raise ArmrobotError(f"{where}: model {model!r}: expected a bundled robot ({', '.join(library.ROBOTS)})")
-    if robot != "own" and robot not in library.ROBOTS:
-        raise ArmrobotError(f"{where}: robot {robot!r}: expected own or a bundled robot ({', '.join(library.ROBOTS)})")
+    check_robot(robot, f"{where}: robot")
     robots = [kinarm_exo_4link.NAME, model] if robot == "own" else [robot]
     robots = list(dict.fromkeys(robots))
     known = set().union(*(library.ROBOTS[r].SPECS for r in robots))

@@ -68,6 +68,13 @@ def _subject(trial: Trial, params: dict) -> Subject:
     return Subject(base.sex, base.height, base.mass, (("upper_arm", params["L1"]), ("forearm", params["L2"] - hand)))
 
 
+def check_robot(robot: str, field: str = "robot") -> None:
+    """Refuse a `robot` choice (:func:`plants_for`) that is neither ``own`` nor a bundled robot,
+    before any trial runs; `field` names it in the one line (e.g. ``--robot``)."""
+    if robot != "own" and robot not in library.ROBOTS:
+        raise ArmrobotError(f"{field} {robot!r}: expected own or a bundled robot ({', '.join(library.ROBOTS)})")
+
+
 def plants_for(trial: Trial, condition: int, model: str, robot: str = "own", variant=None) -> Plant:
     """The nominal plant a trial is simulated with; with the arm for conditions 2–4. `robot`
     ``own``: the file's own robot (4-link from its robot parameters) or, without them, the
