@@ -164,14 +164,7 @@ def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None 
     plant_of_desc = Plant(desc)
     _check_runnable(plant_of_desc, arm, model)
     reduced, plant_check = select(plant_of_desc, plant)
-    # the subject as given (measured lengths apart from scaled ones), so that a rebuild for
-    # another side or stature keeps its sex and measurements
-    given = subject or Subject()
-    subject_info = None if arm == "none" else {"sex": given.sex, "height": given.height, "mass": given.mass,
-                                               "measured": dict(given.lengths)}
-    if arm != "none" and robot is None:  # a description file: its arm was built for the subject it records
-        built = desc.metadata.get("arm", {}).get("subject", {})
-        subject_info = {k: built.get(k) for k in ("sex", "height", "mass")} | {"measured": built.get("lengths", {})}
+    subject_info = _subject_record(desc, arm, robot, subject)
     token = uuid.uuid4()
     tag = token.hex[:12]
     description_text = json.dumps(desc.to_dict(), indent=1)
@@ -197,6 +190,20 @@ def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None 
         for name, code in _runtime(package):
             fmu.writestr(f"resources/{package}/{name}", code)
     return out
+
+
+def _subject_record(desc, arm: str, robot: str | None, subject: Subject | None) -> dict | None:
+    """The build file's record of the subject the arm is built for (None without an arm): sex,
+    stature (m), mass (kg) and measured lengths (m). The subject as given (measured lengths apart
+    from scaled ones), so that a rebuild for another side or stature keeps its sex and
+    measurements; for a description file (`robot` None) the subject its arm records."""
+    if arm == "none":
+        return None
+    if robot is None:
+        built = desc.metadata.get("arm", {}).get("subject", {})
+        return {k: built.get(k) for k in ("sex", "height", "mass")} | {"measured": built.get("lengths", {})}
+    given = subject or Subject()
+    return {"sex": given.sex, "height": given.height, "mass": given.mass, "measured": dict(given.lengths)}
 
 
 def _check_runnable(plant: Plant, arm: str, model: str) -> None:
