@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import exudyn as exu
 import numpy as np
 from exudyn.advancedUtilities import CreateSymbolicUserFunction
-from exudyn.itemInterface import (CoordinateConstraint, CoordinateSpringDamper, LoadCoordinate, MarkerBodyRigid, MarkerKinematicTreeRigid,
+from exudyn.itemInterface import (CoordinateSpringDamper, LoadCoordinate, MarkerBodyRigid, MarkerKinematicTreeRigid,
                                   MarkerNodeCoordinate, NodeGenericODE2, NodePointGround, ObjectGround,
                                   ObjectJointGeneric, ObjectKinematicTree)
 
@@ -45,8 +45,8 @@ from armrobot.models.interfaces import GROUND, z_to
 from armrobot.models.joints import ROTATION
 from armrobot.models.rules import planar_slides
 
-from .system import (PRIMITIVE, Plant, frame_errors, joint_order, marker_pose, position_output_markers, quiet,
-                     read_positions)
+from .system import (PRIMITIVE, Plant, coupler_constraint, frame_errors, joint_order, marker_pose,
+                     position_output_markers, quiet, read_positions)
 
 NEWTON_RELATIVE, NEWTON_ABSOLUTE = 1e-10, 1e-12  # those of the reference integration
 # The weld's rotational rows (Exudyn's generic joint) are conjugate to the frame_a components of
@@ -243,9 +243,9 @@ class SteppingPlant:
                                                                     constrainedAxes=list(self.axes[c.name]))),
                                    pair[0])
         # couplers tie free coordinates only (the description refuses locked ones), as in the Plant
-        self.couplers = {k.name: mbs.AddObject(CoordinateConstraint(
-            markerNumbers=[markers[plant.index[k.dependent]], markers[plant.index[k.independent]]],
-            factor1=k.c1, offset=-k.c0)) for k in desc.couplers}
+        self.couplers = {k.name: mbs.AddObject(coupler_constraint(k, markers[plant.index[k.dependent]],
+                                                                  markers[plant.index[k.independent]]))
+                         for k in desc.couplers}
         self.loads = {a.name: mbs.AddLoad(LoadCoordinate(markerNumber=markers[plant.index[a.coordinate]], load=0.0))
                       for a in desc.actuators}
         self._held = {name: 0.0 for name in self.loads}

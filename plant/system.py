@@ -24,7 +24,7 @@ from exudyn.itemInterface import (CoordinateConstraint, LoadCoordinate, MarkerBo
                                   ObjectJointGeneric, ObjectKinematicTree)
 
 from armrobot.errors import DescriptionError
-from armrobot.models.constraints import CONSTRAINT_AXES
+from armrobot.models.constraints import CONSTRAINT_AXES, CoordinateCoupler
 from armrobot.models.description import ModelDescription
 from armrobot.models.interfaces import GROUND, z_to
 from armrobot.models.joints import ROTATION, Coordinate, Joint
@@ -60,6 +60,12 @@ def position_output_markers(description: ModelDescription, marker: Callable[[str
             frame = None if o.relative_to is None else marker(o.relative_to, np.zeros(3), np.eye(3))
             out[o.name] = (marker(o.body, np.asarray(o.point), np.eye(3)), np.asarray(o.direction, dtype=float), frame)
     return out
+
+
+def coupler_constraint(k: CoordinateCoupler, dependent: int, independent: int) -> CoordinateConstraint:
+    """Exudyn's constraint of coupler `k` between the coordinate markers of its dependent and
+    independent coordinates: c1·q_independent − q_dependent − (−c0) = 0."""
+    return CoordinateConstraint(markerNumbers=[dependent, independent], factor1=k.c1, offset=-k.c0)
 
 
 def marker_pose(mbs, marker: int) -> tuple[np.ndarray, np.ndarray]:
@@ -202,11 +208,9 @@ class Plant:
             axes = CONSTRAINT_AXES[c.type]
             obj = mbs.AddObject(ObjectJointGeneric(markerNumbers=[ma, mb], constrainedAxes=list(axes)))
             rows += [(f"{c.name}.{AXIS_NAMES[k]}", obj, k) for k, on in enumerate(axes) if on]
-        for k in desc.couplers:  # Exudyn: c1·q_independent − q_dependent − (−c0) = 0
-            obj = mbs.AddObject(CoordinateConstraint(
-                markerNumbers=[self._coordinate_markers[self.index[k.dependent]],
-                               self._coordinate_markers[self.index[k.independent]]],
-                factor1=k.c1, offset=-k.c0))
+        for k in desc.couplers:
+            obj = mbs.AddObject(coupler_constraint(k, self._coordinate_markers[self.index[k.dependent]],
+                                                   self._coordinate_markers[self.index[k.independent]]))
             rows.append((f"{k.name}.coupler", obj, 0))
         self.locked = [i for i, c in enumerate(self.coordinates) if c.locked]
         for i in self.locked:
