@@ -26,7 +26,7 @@ from .assembly import Assembler, solve
 from .motion import DEFAULT_CUTOFF_HZ, differentiate
 from armrobot.models.rules import tree_path
 
-from .stepping import WELD_ROTATION_ROW_SIGNS, SteppingPlant, equal_steps
+from .stepping import SteppingPlant, equal_steps, weld_wrench_of
 from .system import Plant
 
 
@@ -317,4 +317,4 @@ def weld_reaction(plant: Plant, q: np.ndarray, multipliers: np.ndarray, name: st
     plant.set_state(q)
     R0, _ = plant.frame_pose(plant.constraint_markers[name][0])
     mu = np.asarray(multipliers)[rows]
-    return mu[:3].copy(), R0 @ (WELD_ROTATION_ROW_SIGNS * mu[3:]), R0
+    return (*weld_wrench_of(R0, mu), R0)

@@ -56,6 +56,13 @@ NEWTON_RELATIVE, NEWTON_ABSOLUTE = 1e-10, 1e-12  # those of the reference integr
 WELD_ROTATION_ROW_SIGNS = np.array([1.0, 1.0, -1.0])
 
 
+def weld_wrench_of(R: np.ndarray, multipliers: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Force (N) and moment (N·m, about frame_a's origin) in ground of a weld from its six
+    multipliers (the translational rows, ground-frame position differences, then the rotational
+    rows, in frame_a) and frame_a's rotation R in ground."""
+    return multipliers[:3].copy(), R @ (WELD_ROTATION_ROW_SIGNS * multipliers[3:])
+
+
 def equal_steps(span: float, max_step: float) -> int:
     """The fewest equal steps of at most `max_step` covering `span` (s)."""
     return max(1, math.ceil(span / max_step - 1e-9))  # 0.01 / 0.001 is 10.000000000000002
@@ -505,7 +512,7 @@ class SteppingPlant:
         obj, marker = self.joints[name]
         lam = self.multipliers()[np.array(self.mbs.systemData.GetObjectLTGAE(obj), dtype=int)]
         R, _ = marker_pose(self.mbs, marker)
-        return lam[:3].copy(), R @ (WELD_ROTATION_ROW_SIGNS * lam[3:])
+        return weld_wrench_of(R, lam)
 
     def output_positions(self) -> dict[str, float]:
         """Position outputs (m) at the current state, in ground or in their `relative_to` body's frame."""
