@@ -105,12 +105,8 @@ def cmd_dof(args) -> int:
     from armrobot.models import library
     from armrobot.plant.audit import audit
 
-    if args.all:
-        targets = [(n, s) for n in library.names() for s in SIDES]
-    elif args.model:
-        targets = [(args.model, args.side)]
-    else:
-        raise ArmrobotError("dof: give a MODEL or --all")
+    # neither MODEL nor --all: _model's usage line ("dof: give a MODEL or --all; bundled models: ...")
+    targets = [(n, s) for n in library.names() for s in SIDES] if args.all else [(args.model, args.side)]
     failed = []
     for name, side in targets:
         result = audit(_model(args, name, side))
