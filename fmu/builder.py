@@ -14,7 +14,6 @@ elbow_flexion, no passive moments).
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import importlib.machinery
 import json
@@ -35,7 +34,7 @@ from armrobot.plant.reduced_plant import select
 from armrobot.plant.system import Plant
 
 from .modeldescription import model_description
-from .unit import BUILD_FILE, DESCRIPTION_FILE, REDUCED_FILE, check_runnable
+from .unit import BUILD_FILE, DESCRIPTION_FILE, REDUCED_FILE, check_runnable, description_digest
 
 ARM_OPTIONS = ("none", "passive", "active")
 HERE = Path(__file__).resolve().parent
@@ -175,7 +174,7 @@ def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None 
              "armrobot_version": armrobot.__version__, "token": "{" + str(token) + "}", "model_name": desc.name,
              "python": _python(), "plant": "full" if reduced is None else "reduced", "plant_check": plant_check,
              # the embedded description was validated here: an unchanged copy skips the schema check at start
-             "description_sha256": hashlib.sha256(description_text.encode()).hexdigest()}
+             "description_sha256": description_digest(description_text)}
     identifier = _model_identifier(out)
     with atomic_write(out) as partial, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:
         fmu.writestr("modelDescription.xml", model_description(build, identifier))

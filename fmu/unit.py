@@ -116,6 +116,12 @@ def interface(build: dict) -> list[Variable]:
     return out
 
 
+def description_digest(text: str) -> str:
+    """The build file's ``description_sha256`` of the embedded description's text: recorded by the
+    builder, which validated it, and compared at start, where an unchanged copy skips the schema check."""
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def built_subject(build: dict) -> Subject:
     """The subject the FMU's arm was built for: sex, stature (m), mass (kg), measured lengths (m)."""
     given = build.get("subject") or {}
@@ -171,7 +177,7 @@ class PlantUnit:
         text = (resources / DESCRIPTION_FILE).read_text()
         self._description = json.loads(text)
         # unchanged since the build validated it (its hash recorded then): no schema check at start
-        self._description_checked = hashlib.sha256(text.encode()).hexdigest() == self.build.get("description_sha256")
+        self._description_checked = description_digest(text) == self.build.get("description_sha256")
         reduced = resources / REDUCED_FILE
         self._reduced_equations = json.loads(reduced.read_text()) if self.build.get("plant") == "reduced" else None
         self.references = value_references(self.build)  # value reference -> variable (the slave's too)
