@@ -16,7 +16,7 @@ import numpy as np
 from armrobot.errors import AssemblyError
 from armrobot.models.sensors import angle_value
 
-from .stepping import LoopConstraints
+from .stepping import LoopConstraints, convective_term
 from .system import Plant
 
 
@@ -211,9 +211,4 @@ class Assembler:
     def convective_term(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """(C_q q')_q q' by a central difference of C_q q' (the constraints' velocity-level residual)
         along q' (step scaled to 1e-5 of a radian)."""
-        speed = float(np.abs(v).max())
-        if speed == 0.0:
-            return np.zeros(self.rows.size)
-        eps = 1e-5 / speed
-        ahead, behind = self.loops.rate_residual(q + eps * v, v), self.loops.rate_residual(q - eps * v, v)
-        return (ahead - behind) / (2 * eps)
+        return convective_term(self.loops.rate_residual, q, v, self.rows.size)

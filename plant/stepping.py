@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 import weakref
 from dataclasses import dataclass, field
+from typing import Callable
 
 import exudyn as exu
 import numpy as np
@@ -137,6 +138,18 @@ def _friction_force(smoothing: float):
     def force(mbs, t, itemNumber, u, v, k, d, offset):
         return d * v + k * exu.symbolic.tanh(v / smoothing)
     return force
+
+
+def convective_term(rate_residual: Callable[[np.ndarray, np.ndarray], np.ndarray], q: np.ndarray, v: np.ndarray,
+                    size: int) -> np.ndarray:
+    """(C_q q')_q q' by a central difference of the constraints' velocity-level residual C_q q'
+    (`rate_residual(q, v)`) along q' (step scaled to 1e-5 of a radian); `size` zeros at rest."""
+    speed = float(np.abs(v).max())
+    if speed == 0.0:
+        return np.zeros(size)
+    eps = 1e-5 / speed
+    ahead, behind = rate_residual(q + eps * v, v), rate_residual(q - eps * v, v)
+    return (ahead - behind) / (2 * eps)
 
 
 def _release(system_container: exu.SystemContainer) -> None:
@@ -476,18 +489,14 @@ class SteppingPlant:
         solver.ComputeODE2RHS(self.mbs)
         f = np.array(solver.GetSystemResidual())[:n]
         rows = self.constrained_rows()  # the axes a joint leaves free have no equation
-        gamma = np.zeros(len(rows))
-        speed = float(np.abs(v).max())
-        if speed > 0.0:
-            eps, dq = 1e-5 / speed, np.zeros(self.plant.n)
-            dq[self.free] = v[self.free]
-            Cv = []
-            for sign in (1.0, -1.0):  # C_q q' is the velocity-level residual of the constraints
-                self._write(q + sign * eps * dq, v)
-                solver.ComputeAlgebraicEquations(self.mbs, velocityLevel=True)
-                Cv.append(np.array(solver.GetSystemResidual())[n + rows])
-            self._write(q, v)
-            gamma = -(Cv[0] - Cv[1]) / (2 * eps)
+
+        def rate_residual(at: np.ndarray, rates: np.ndarray) -> np.ndarray:
+            self._write(at, rates)
+            solver.ComputeAlgebraicEquations(self.mbs, velocityLevel=True)
+            return np.array(solver.GetSystemResidual())[n + rows]
+
+        gamma = -convective_term(rate_residual, q, v, len(rows))
+        self._write(q, v)
         lam = np.zeros(m)
         lam[rows] = _saddle_solve(M, C, f, gamma)[n:]
         return lam
