@@ -17,7 +17,7 @@ from armrobot.errors import AssemblyError
 from armrobot.models.sensors import angle_value
 
 from .stepping import LoopConstraints, convective_term
-from .system import Plant
+from .system import Plant, shown_in
 
 
 def loop_constraints(plant: Plant) -> LoopConstraints:
@@ -153,7 +153,7 @@ class Assembler:
                 return f"branch check {check.name!r} off by {off:.3g} rad (a loop folded onto its other branch)"
         for i, c in enumerate(self.plant.coordinates):
             if c.range is not None and not c.range[0] - 1e-9 <= q[i] <= c.range[1] + 1e-9:
-                unit, scale = (" deg", 180 / np.pi) if c.kind == "rotation" else (" m", 1.0)
+                scale, unit = shown_in(c)
                 return (f"coordinate {c.name!r} = {q[i] * scale:.4g}{unit} outside its range "
                         f"[{c.range[0] * scale:.4g}, {c.range[1] * scale:.4g}]")
         return None

@@ -27,7 +27,7 @@ from .motion import DEFAULT_CUTOFF_HZ, differentiate
 from armrobot.models.rules import tree_path
 
 from .stepping import SteppingPlant, equal_steps, weld_wrench_of
-from .system import Plant
+from .system import Plant, shown_in
 
 
 @dataclass
@@ -60,11 +60,10 @@ def check_ranges(plant: Plant, times: np.ndarray, q: np.ndarray, what: str) -> N
         out = np.flatnonzero((q[:, i] < lo - 1e-9) | (q[:, i] > hi + 1e-9))
         if out.size:
             k = int(out[0])
-            raise ArmrobotError(f"{plant.description.label}: {what}: coordinate {c.name!r} = "
-                                f"{np.degrees(q[k, i]) if c.kind == 'rotation' else q[k, i]:.4g}"
-                                f"{' deg' if c.kind == 'rotation' else ' m'} at sample {k} (t = {times[k]:g} s) "
-                                f"is outside its range [{np.degrees(lo) if c.kind == 'rotation' else lo:.4g}, "
-                                f"{np.degrees(hi) if c.kind == 'rotation' else hi:.4g}]")
+            scale, unit = shown_in(c)
+            raise ArmrobotError(f"{plant.description.label}: {what}: coordinate {c.name!r} = {q[k, i] * scale:.4g}"
+                                f"{unit} at sample {k} (t = {times[k]:g} s) "
+                                f"is outside its range [{lo * scale:.4g}, {hi * scale:.4g}]")
 
 
 def inverse_dynamics(plant: Plant, q: np.ndarray, v: np.ndarray, a: np.ndarray, at: list[str]) -> np.ndarray:

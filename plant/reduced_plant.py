@@ -24,7 +24,7 @@ from armrobot.errors import ArmrobotError
 from .dynamics import Motion, check_loads, check_ranges, equal_steps
 from .reduced import ForceMap, NotReducible, ReducedEquations, derive
 from .stepping import SteppingPlant
-from .system import Plant
+from .system import Plant, shown_in
 
 State = tuple[float, float, float, float]  # θ1, θ2 (rad), θ1', θ2' (rad/s)
 PLANTS = ("reduced", "full")
@@ -270,7 +270,7 @@ class ReducedStepper:
             q = c0 + s1 * t1 + s2 * t2
             if not low <= q <= high:
                 c = self.plant.coordinates[i]
-                scale, unit = (180.0 / math.pi, " deg") if c.kind == "rotation" else (1.0, " m")
+                scale, unit = shown_in(c)
                 raise ArmrobotError(f"{self.description.label}: forward dynamics: coordinate {c.name!r} = "
                                     f"{q * scale:.4g}{unit} at t = {self.time + duration:.6g} s is outside its range "
                                     f"[{c.range[0] * scale:.4g}, {c.range[1] * scale:.4g}] (towards a dead centre?)")

@@ -33,6 +33,11 @@ PRIMITIVE = {ROTATION: exu.JointType.RevoluteZ, "translation": exu.JointType.Pri
 AXIS_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 
 
+def shown_in(c: Coordinate) -> tuple[float, str]:
+    """How messages show a value of coordinate `c`: (factor from rad or m, unit), degrees for a rotation."""
+    return (180 / np.pi, " deg") if c.kind == ROTATION else (1.0, " m")
+
+
 def rotation_angle(R: np.ndarray) -> float:
     """Angle (rad) of a rotation matrix, accurate for small angles too."""
     skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
