@@ -218,8 +218,8 @@ def cmd_verify(args) -> int:
     files = trial_files(args.paths or [bundled_dir()], exclude=out)
     if not files:
         raise ArmrobotError(f"no trial files (.c3d, .csv, .mot, .sto) in {', '.join(map(str, args.paths))}")
-    written = ("trials.csv", "summary.json", *report.FIGURES)  # what a run writes (or removes, the figures) in out
-    earlier = [p for p in (out.glob("*") if out.is_dir() else []) if p.name in written]
+    earlier = [p for p in (out.glob("*") if out.is_dir() else [])
+               if p.name in ("trials.csv", "summary.json", "top_view.png") or p.name.startswith("condition")]
     if earlier and not args.force:
         raise ArmrobotError(f"{out}: holds results of an earlier run (e.g. {earlier[0].name}); use --force to overwrite")
     targets = [out / n for n in ("trials.csv", "summary.json")]
