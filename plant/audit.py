@@ -56,7 +56,8 @@ class DofAudit:
         """The audit's last line: consistent or not, and how a misfit robot misses the arm."""
         if not self.consistent:
             return "audit: INCONSISTENT"
-        return "audit: consistent" + (f", but {self.misfit}" if self.misfit else "")
+        misfit = self.misfit
+        return "audit: consistent" + (f", but {misfit}" if misfit else "")
 
     def lines(self) -> list[str]:
         """The printed report."""
