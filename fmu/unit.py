@@ -398,7 +398,7 @@ class PlantUnit:
         self._complete_outputs()
         a = None if self.q is None or self.plant is None else self.fast.state(accelerations=True)[2]
         as_list = lambda x: None if x is None else list(map(float, x))  # noqa: E731
-        memory = self.fast.memory() if self.plant is not None and isinstance(self.fast, SteppingPlant) else None
+        memory = self.fast.memory() if self.plant is not None else None
         return {"time": self.time, "q": as_list(self.q), "v": as_list(self.v), "a": as_list(a),
                 "values": dict(self.values), "loads": dict(getattr(self, "_loads", {})),
                 "applied_inputs": dict(self.applied_inputs), "initialized": self.started, "memory": memory}
@@ -416,8 +416,7 @@ class PlantUnit:
             self.retune()
             self.q, self.v = np.array(state["q"]), np.array(state["v"])
             self._restart(None if state.get("a") is None else np.array(state["a"]))
-            if isinstance(self.fast, SteppingPlant):  # what its next steps depend on besides the state
-                self.fast.set_memory(state.get("memory"))
+            self.fast.set_memory(state.get("memory"))  # what its next steps depend on besides the state
         else:
             self.plant, self.q, self.v = None, None, None
 

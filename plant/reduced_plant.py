@@ -264,6 +264,14 @@ class ReducedStepper:
         """Nothing to do: RK4 carries no accelerations from step to step (the stepping plant's
         counterpart, with the same signature, recomputes them after a jump of the held inputs)."""
 
+    def memory(self) -> None:
+        """Nothing besides the state: RK4's next steps depend on θ, θ' and the loads only (the
+        stepping plant's counterpart returns its acceleration map)."""
+        return None
+
+    def set_memory(self, memory: dict | None) -> None:
+        """Nothing to take back (see :meth:`memory`)."""
+
     def _commit(self, x: State, duration: float) -> None:
         t1, t2 = x[0], x[1]
         for i, low, high, c0, s1, s2 in self.range_checks:
