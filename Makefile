@@ -13,7 +13,7 @@ $(BIN)/python:
 
 # `make run` needs armrobot and its dependencies; the test extras (OpenSim, pymoca, rumoca,
 # libcosim, fmutool, pdoc, ...) come with `make test` only.
-$(STAMP): $(BIN)/python pyproject.toml setup.py $(wildcard fmu/native/*.c fmu/native/*.h)
+$(STAMP): $(BIN)/python pyproject.toml setup.py $(wildcard plant/native/*.c plant/native/*.h)
 	$(BIN)/python -m pip install --quiet -e .
 	touch $(STAMP)
 

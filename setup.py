@@ -7,21 +7,19 @@ is the package itself. Data files ship by suffix (``DATA_SUFFIXES``) from wherev
 lie in a package's folder, subfolders without ``__init__.py`` included (``data/bundled``,
 ``fmu/native``). The folder layout stays as it is: nothing is moved into ``armrobot/``.
 
-The FMU binaries (fmu/native) are not Python extension modules (they export the FMI
-functions, not PyInit_*) and link no libpython; setuptools only compiles them into the
-package, from which `armrobot build-fmu` copies them into each FMU.
+The FMU binaries are compiled by `armrobot build-fmu` from the C sources that ship as data
+(fmu/native, plant/native): for every FMI platform, with a cache (armrobot.fmu.platforms).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from setuptools import Extension, setup
+from setuptools import setup
 
 ROOT = Path(__file__).resolve().parent
 NOT_PACKAGES = {"tests"}                     # top-level folders with an __init__.py that do not ship
 DATA_SUFFIXES = {".json", ".c3d", ".c", ".h"}  # descriptions and parameter sets, bundled trials, FMU sources
-NATIVE = ["fmu/native/python_api.c", "fmu/native/bridge.c", "fmu/native/kernel.c"]
 
 
 def package_folders(root: Path = ROOT) -> dict[str, str]:
@@ -51,20 +49,7 @@ def package_data(packages: dict[str, str], root: Path = ROOT) -> dict[str, list[
     return data
 
 
-def fmi_binary(version: int) -> Extension:
-    """The FMI `version` shared library (armrobot.fmu._fmi<version>_binary)."""
-    return Extension(f"armrobot.fmu._fmi{version}_binary", NATIVE + [f"fmu/native/fmi{version}.c"],
-                     depends=["fmu/native/python_api.h", "fmu/native/bridge.h", "fmu/native/kernel.h"],
-                     # the native kernel must step bit for bit as Python does: no fused multiply-add, and
-                     # sin/cos called as written (GCC would merge a pair into one sincos call)
-                     extra_compile_args=["-std=c11", "-fvisibility=hidden", "-Wall", "-ffp-contract=off",
-                                         "-fno-builtin-sin", "-fno-builtin-cos"],
-                     extra_link_args=["-Wl,--no-undefined"],  # the binary must be complete: it links no libpython
-                     libraries=["dl", "pthread", "m"])
-
-
 if __name__ == "__main__":
     PACKAGES = package_folders()
     setup(packages=list(PACKAGES), package_dir=PACKAGES, package_data=package_data(PACKAGES),
-          include_package_data=False,  # package_data above is the whole rule; the sdist's file list adds nothing
-          ext_modules=[fmi_binary(2), fmi_binary(3)])
+          include_package_data=False)  # package_data above is the whole rule; the sdist's file list adds nothing

@@ -1,11 +1,17 @@
-"""Building co-simulation FMUs of a bundled robot (with or without the arm).
+"""Building co-simulation FMUs of a bundled robot (with or without the arm) or a description file.
 
-The FMU holds armrobot's FMI binary (``fmu/native``, built when armrobot is installed),
-the audited model description, how it was built, and armrobot's runtime code, so that
-it runs on any machine with a Python that has armrobot's third-party runtime
-dependencies (exudyn, numpy, scipy, jsonschema) — without armrobot's source tree.
-The binary calls :mod:`armrobot.fmu.slave` in the importer's own Python (or in the
-building Python's libpython when the importer has none).
+Two kinds of plant FMU, one interface (:mod:`armrobot.fmu.unit`):
+
+- **standalone** (the default wherever the exact reduced plant's check passes): plain C, no
+  Python at import. The binary (``fmu/native``: the FMI layer and the C unit in ``plant/``,
+  over the reduced plant of ``plant/native``) reads only the model data generated here
+  (``resources/armrobot_plant.bin``, :mod:`armrobot.fmu.standalone`). It is compiled for
+  every FMI platform (:mod:`armrobot.fmu.platforms`) and carries its C sources;
+- **Python-hosted** (``--plant full``, a description whose reduced check fails, or
+  ``runtime="python"``): the binary (``fmu/native/python``) runs :mod:`armrobot.fmu.slave`
+  in the importer's own Python, or in the building Python's libpython when the importer has
+  none; the FMU holds armrobot's runtime code and needs a Python with exudyn, numpy, scipy
+  and jsonschema on the importing machine. Linux x86-64 only.
 
 ``--arm``: ``none`` (robot alone), ``passive`` (the subject's arm, relaxed: passive joint
 moments on, no arm inputs), ``active`` (the arm with torque inputs on elv_angle and
@@ -15,9 +21,7 @@ elbow_flexion, no passive moments).
 from __future__ import annotations
 
 import importlib
-import importlib.machinery
 import json
-import platform
 import re
 import sys
 import sysconfig
@@ -26,19 +30,24 @@ import zipfile
 from pathlib import Path
 
 import armrobot
-from armrobot.errors import ArmrobotError, atomic_write, refuse_overwrite
+from armrobot.errors import ArmrobotError, refuse_overwrite
 from armrobot.models import library
 from armrobot.models.arms.anthropometry import Subject
 from armrobot.plant.audit import audit
 from armrobot.plant.reduced_plant import select
 from armrobot.plant.system import Plant
 
+from . import archive, platforms as P
 from .modeldescription import model_description
-from .unit import BUILD_FILE, DESCRIPTION_FILE, REDUCED_FILE, check_runnable, description_digest
+from .standalone import MODEL_FILE, NotStandalone, height_range, model_data
+from .unit import BUILD_FILE, DESCRIPTION_FILE, REDUCED_FILE, check_runnable, description_digest, value_references
 
 ARM_OPTIONS = ("none", "passive", "active")
 HERE = Path(__file__).resolve().parent
-CONFIG_FILE = "armrobot_fmu.txt"  # read by the binary (fmu/native/bridge.c): module=, libpython=, home=
+CONFIG_FILE = "armrobot_fmu.txt"  # read by the Python-hosted binary (fmu/native/python/bridge.c)
+RUNTIMES = ("c", "python")  # the standalone C unit, or armrobot's Python in the importer
+PYTHON_NEEDS = ("a Python 3.10+ with armrobot's runtime dependencies (exudyn, numpy, scipy, jsonschema) on the "
+                "importing machine, Linux x86-64")
 RUNTIME_PACKAGES = ("models", "plant", "data", "controllers", "fmu")
 # armrobot's own top-level modules the runtime does not take: the layers above it (every other
 # one goes along, e.g. errors.py and names.py, which the runtime packages import)
@@ -136,7 +145,8 @@ def _model_for(model: str, side: str, arm: str | None, parameters, subject: Subj
 
 def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None = None, fmi: int = 2,
               parameters: str | Path | dict | None = None, force: bool = False,
-              subject: Subject | None = None, plant: str | None = None) -> Path:
+              subject: Subject | None = None, plant: str | None = None, platforms: str | list[str] = "all",
+              runtime: str | None = None) -> Path:
     """Build an FMU at `out` (.fmu) of `model`; returns its path.
 
     `model` is a bundled robot (``kinarm-exo``, ``kinarm-exo-4link``; ``ROBOT+arm`` means
@@ -145,8 +155,12 @@ def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None 
     or partial robot parameter set (file or dict); `subject` the arm's subject (default:
     the study's). `plant`: ``reduced`` (the exact reduced plant, RK4; refused when its check
     fails), ``full`` (the stepping plant) or None: reduced wherever the check passes
-    (:func:`plant_inside` says which plant an FMU holds, and why). The file is written whole
-    or not at all, with the user's umask.
+    (:func:`plant_inside` says which plant an FMU holds, and why). `platforms`: ``all`` (every
+    FMI platform: Linux, Windows and macOS, x86-64 and arm64 where the FMI version names
+    them), ``host`` (this machine's only) or a list of names (:data:`armrobot.fmu.platforms.PLATFORMS`).
+    `runtime`: ``c`` (standalone, the reduced plant only), ``python`` (Python-hosted) or None:
+    standalone wherever it can be (:func:`runtime_of` says which an FMU is, and what its
+    importer needs). The file is written whole or not at all, with the user's umask.
     """
     out = Path(out)
     if out.suffix != ".fmu":
@@ -154,6 +168,9 @@ def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None 
     refuse_overwrite(out, force)
     if fmi not in (2, 3):
         raise ArmrobotError("build-fmu: --fmi must be 2 or 3")
+    if runtime not in (None, *RUNTIMES):
+        raise ArmrobotError(f"build-fmu: runtime must be one of {', '.join(RUNTIMES)}, not {runtime!r}")
+    chosen = P.chosen(platforms, fmi)
     desc, arm, robot, base, fit = _model_for(model, side, arm, parameters, subject)
     result = audit(desc)
     if not result.consistent:
@@ -163,32 +180,62 @@ def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None 
     plant_of_desc = Plant(desc)
     _check_runnable(plant_of_desc, arm, model)
     reduced, plant_check = select(plant_of_desc, plant)
-    subject_info = _subject_record(desc, arm, robot, subject)
+    if runtime == "c" and reduced is None:
+        raise ArmrobotError(f"build-fmu: a standalone FMU holds the reduced plant only ({plant_check})")
     token = uuid.uuid4()
-    tag = token.hex[:12]
+    source_file = None if robot is not None else Path(model).name  # a file's name: no path of this machine
     description_text = json.dumps(desc.to_dict(), indent=1)
-    build = {"robot": robot if robot is not None else str(model), "side": side, "arm": arm, "fmi": fmi,
-             "parameters": base,
+    build = {"robot": robot if robot is not None else source_file, "source_file": source_file, "side": side,
+             "arm": arm, "fmi": fmi, "parameters": base,
              "fit_to_subject": fit,
-             "subject": subject_info,
+             "subject": _subject_record(desc, arm, robot, subject),
              "armrobot_version": armrobot.__version__, "token": "{" + str(token) + "}", "model_name": desc.name,
-             "python": _python(), "plant": "full" if reduced is None else "reduced", "plant_check": plant_check,
+             "plant": "full" if reduced is None else "reduced", "plant_check": plant_check,
              # the embedded description was validated here: an unchanged copy skips the schema check at start
              "description_sha256": description_digest(description_text)}
-    identifier = _model_identifier(out)
-    with atomic_write(out) as partial, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:
-        fmu.writestr("modelDescription.xml", model_description(build, identifier))
-        fmu.write(_binary(fmi), f"{_platform_folder(fmi)}/{identifier}.so")
-        package = f"armrobot_{tag}"
-        fmu.writestr(f"resources/{CONFIG_FILE}", (f"module={package}.fmu.slave\n"
-                                                  f"libpython={_libpython()}\nhome={sys.base_prefix}\n"))
-        fmu.writestr(f"resources/{BUILD_FILE}", json.dumps(build, indent=1))
-        fmu.writestr(f"resources/{DESCRIPTION_FILE}", description_text)
+    if arm != "none" and robot is not None:
+        build["subject_heights"] = height_range(build, desc.to_dict())
+    identifier = archive.model_identifier(out)
+    embedded = json.loads(description_text)
+    entries: dict[str, bytes | str] = {}
+    if reduced is not None and runtime != "python":
+        try:
+            entries[f"resources/{MODEL_FILE}"] = model_data(build | {"runtime": "c"}, value_references(build),
+                                                             embedded, reduced.equations.to_dict())
+        except NotStandalone as err:
+            if runtime == "c":
+                raise ArmrobotError(f"build-fmu: no standalone FMU of {desc.label}: {err}") from None
+            build["standalone_refused"] = str(err)
+    if entries:
+        build |= {"runtime": "c", "needs": "nothing: plain C, no Python",
+                  "platforms": [p.name for p in chosen]}
+        files = archive.FMI_LAYER + archive.STANDALONE + [archive.NATIVE / f"fmi{fmi}.c"]
+        entries |= archive.binaries(files, fmi, identifier, chosen) | archive.sources(files, fmi, identifier)
+    else:
+        build |= {"runtime": "python", "needs": PYTHON_NEEDS, "platforms": [P.host()], "python": _python()}
+        files = archive.FMI_LAYER + archive.PYTHON_HOSTED + [archive.NATIVE / f"fmi{fmi}.c"]
+        entries |= archive.binaries(files, fmi, identifier, [P.PLATFORMS[P.host()]], ("dl", "pthread", "m"))
+        package = f"armrobot_{token.hex[:12]}"
+        entries[f"resources/{CONFIG_FILE}"] = (f"module={package}.fmu.slave\n"
+                                              f"libpython={_libpython()}\nhome={sys.base_prefix}\n")
         if reduced is not None:
-            fmu.writestr(f"resources/{REDUCED_FILE}", reduced.equations.dumps())
+            entries[f"resources/{REDUCED_FILE}"] = reduced.equations.dumps()
         for name, code in _runtime(package):
-            fmu.writestr(f"resources/{package}/{name}", code)
-    return out
+            entries[f"resources/{package}/{name}"] = code
+    sources = archive.source_files(files) if build["runtime"] == "c" else []
+    entries["modelDescription.xml"] = model_description(build, identifier, sources)
+    entries[f"resources/{BUILD_FILE}"] = json.dumps(build, indent=1)
+    entries[f"resources/{DESCRIPTION_FILE}"] = description_text
+    return archive.write(out, dict(sorted(entries.items(), key=lambda e: e[0] != "modelDescription.xml")))
+
+
+def runtime_of(fmu: str | Path) -> str:
+    """What an FMU's importer needs, in one line: nothing (standalone C, its platforms) or a Python."""
+    build = _build_record(fmu)
+    if build.get("runtime", "python") == "c":
+        return f"standalone C (no Python needed), binaries for {', '.join(build['platforms'])}"
+    why = f" ({build['standalone_refused']})" if build.get("standalone_refused") else ""
+    return f"Python-hosted: its importer needs {build.get('needs', PYTHON_NEEDS)}{why}"
 
 
 def _subject_record(desc, arm: str, robot: str | None, subject: Subject | None) -> dict | None:
@@ -226,28 +273,6 @@ def _build_record(fmu: str | Path) -> dict:
     """How an FMU was built (its resources' build file)."""
     with zipfile.ZipFile(fmu) as z:
         return json.loads(z.read(f"resources/{BUILD_FILE}"))
-
-
-def _model_identifier(out: Path) -> str:
-    """The FMU file's stem as a C identifier (the binary's name)."""
-    name = re.sub(r"\W", "_", out.stem)
-    return name if re.match(r"[A-Za-z_]", name) else f"armrobot_{name}"
-
-
-def _platform_folder(fmi: int) -> str:
-    """The binaries/ folder of this platform (the binary is built for Linux on x86-64 only)."""
-    if sys.platform != "linux" or platform.machine() != "x86_64":
-        raise ArmrobotError(f"build-fmu: FMUs are built on Linux x86-64 only, not {sys.platform} {platform.machine()}")
-    return "binaries/linux64" if fmi == 2 else "binaries/x86_64-linux"
-
-
-def _binary(fmi: int) -> Path:
-    """The FMI `fmi` binary built with armrobot (setup.py, fmu/native)."""
-    found = [p for suffix in importlib.machinery.EXTENSION_SUFFIXES for p in HERE.glob(f"_fmi{fmi}_binary{suffix}")]
-    if not found:
-        raise ArmrobotError(f"build-fmu: the FMI {fmi} binary (_fmi{fmi}_binary) is missing from {HERE}; "
-                            "reinstall armrobot (pip install .) with a C compiler present")
-    return found[0]
 
 
 def _libpython() -> str:

@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import json
 import re
-import shutil
-import subprocess
 import tempfile
 import uuid
 import zipfile
@@ -31,9 +29,9 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 import numpy as np
 
 import armrobot
-from armrobot.errors import ArmrobotError, atomic_write, refuse_overwrite
+from armrobot.errors import ArmrobotError, refuse_overwrite
 
-from .builder import _model_identifier, _platform_folder
+from . import archive, platforms as P
 from .modeldescription import UNITS, root_attributes
 
 NATIVE = Path(__file__).resolve().parent / "native" / "controllers"
@@ -180,8 +178,7 @@ def model_description(controller, variables: list[Var], fmi: int, identifier: st
         cosim.set("canNotUseMemoryManagementFunctions", "true")
         files = SubElement(cosim, "SourceFiles")
         for name in sources:
-            if name.endswith(".c"):
-                SubElement(files, "File", {"name": name})
+            SubElement(files, "File", {"name": name})
     units = SubElement(root, "UnitDefinitions")
     for name, base in _units(variables).items():
         SubElement(SubElement(units, "Unit", {"name": name}), "BaseUnit", base)
@@ -224,43 +221,10 @@ def model_description(controller, variables: list[Var], fmi: int, identifier: st
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8") + b"\n"
 
 
-def build_description(identifier: str, sources: list[str]) -> bytes:
-    """sources/buildDescription.xml (FMI 3.0): one C99 source file set, linked with libm."""
-    root = Element("fmiBuildDescription", {"fmiVersion": "3.0"})
-    config = SubElement(root, "BuildConfiguration", {"modelIdentifier": identifier})
-    files = SubElement(config, "SourceFileSet", {"language": "C99"})
-    for name in sources:
-        if name.endswith(".c"):
-            SubElement(files, "SourceFile", {"name": name})
-    SubElement(config, "Library", {"name": "m"})
-    indent(root)
-    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8") + b"\n"
-
-
-def fmi_headers() -> Path:
-    """The FMI 2.0 / 3.0 headers that ship with fmpy."""
-    import fmpy
-
-    folder = Path(fmpy.__file__).resolve().parent / "c-code"
-    if not (folder / "fmi2Functions.h").is_file():
-        raise ArmrobotError(f"build-controller-fmu: the FMI headers are missing from fmpy ({folder})")
-    return folder
-
-
-def compile_binary(sources: Path, files: list[str], out: Path) -> None:
-    """Compile the C sources in `sources` into the shared library `out` with the system compiler."""
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        raise ArmrobotError("build-controller-fmu: no C compiler (cc) on this machine")
-    command = [cc, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-fvisibility=hidden", "-Wl,--no-undefined", f"-I{fmi_headers()}",
-               f"-I{sources}", *[str(sources / f) for f in files if f.endswith(".c")], "-lm", "-o", str(out)]
-    done = subprocess.run(command, capture_output=True, text=True)
-    if done.returncode != 0:
-        raise ArmrobotError(f"build-controller-fmu: the C compiler failed: {done.stderr.strip().splitlines()[-1:]}")
-
-
-def build_controller_fmu(controller, out: str | Path, fmi: int = 2, force: bool = False) -> Path:
-    """Write a controller FMU of `controller` (one of armrobot.controllers' kinds) to `out`."""
+def build_controller_fmu(controller, out: str | Path, fmi: int = 2, force: bool = False,
+                         platforms: str | list[str] = "all") -> Path:
+    """Write a controller FMU of `controller` (one of armrobot.controllers' kinds) to `out`, with
+    binaries for `platforms` (see :func:`armrobot.fmu.builder.build_fmu`) and its C sources."""
     out = Path(out)
     if fmi not in (2, 3):
         raise ArmrobotError(f"build-controller-fmu: --fmi must be 2 or 3, not {fmi!r}")
@@ -268,22 +232,15 @@ def build_controller_fmu(controller, out: str | Path, fmi: int = 2, force: bool 
         raise ArmrobotError(f"build-controller-fmu: {type(controller).__name__} is not a controller kind "
                             f"armrobot can build ({', '.join(KINDS)})")
     refuse_overwrite(out, force)
+    chosen = P.chosen(platforms, fmi)
     variables = interface(controller)
     token = "{" + str(uuid.uuid4()) + "}"
-    identifier = _model_identifier(out)
-    platform_folder = _platform_folder(fmi)
-    sources = [*CORE_FILES, f"fmi{fmi}.c", "config.c"]
+    identifier = archive.model_identifier(out)
     with tempfile.TemporaryDirectory() as tmp:
-        staged = Path(tmp)
-        for name in (*CORE_FILES, f"fmi{fmi}.c"):
-            shutil.copy(NATIVE / name, staged / name)
-        (staged / "config.c").write_text(config_source(controller, variables, token))
-        compile_binary(staged, sources, staged / f"{identifier}.so")
-        with atomic_write(out) as partial, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:
-            fmu.writestr("modelDescription.xml", model_description(controller, variables, fmi, identifier, token, sources))
-            fmu.write(staged / f"{identifier}.so", f"{platform_folder}/{identifier}.so")
-            for name in sources:
-                fmu.write(staged / name, f"sources/{name}")
-            if fmi == 3:
-                fmu.writestr("sources/buildDescription.xml", build_description(identifier, sources))
-    return out
+        config = Path(tmp) / "config.c"
+        config.write_text(config_source(controller, variables, token))
+        files = [NATIVE / name for name in (*CORE_FILES, f"fmi{fmi}.c")] + [config]
+        entries = {"modelDescription.xml": model_description(controller, variables, fmi, identifier, token,
+                                                             archive.source_files(files))}
+        entries |= archive.binaries(files, fmi, identifier, chosen, ("m",)) | archive.sources(files, fmi, identifier)
+    return archive.write(out, entries)

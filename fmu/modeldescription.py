@@ -31,7 +31,7 @@ def _text(value) -> str:
                                                                           else str(value))
 
 
-def _header(root: Element, refs: dict[int, Variable], model_identifier: str, fmi: int) -> None:
+def _header(root: Element, refs: dict[int, Variable], model_identifier: str, fmi: int, sources: list[str]) -> None:
     cosim = SubElement(root, "CoSimulation", {
         "modelIdentifier": model_identifier, "canHandleVariableCommunicationStepSize": "true",
         "canGetAndSetFMUstate" if fmi == 2 else "canGetAndSetFMUState": "true",
@@ -39,6 +39,10 @@ def _header(root: Element, refs: dict[int, Variable], model_identifier: str, fmi
     if fmi == 2:
         cosim.set("canNotUseMemoryManagementFunctions", "true")
         cosim.set("canInterpolateInputs", "false")
+        if sources:  # FMI 3.0 lists them in sources/buildDescription.xml
+            files = SubElement(cosim, "SourceFiles")
+            for name in sources:
+                SubElement(files, "File", {"name": name})
     used = {v.unit for v in refs.values() if v.unit} | ({"s"} if fmi == 3 else set())  # s: time
     units = SubElement(root, "UnitDefinitions")
     for u in sorted(used):
@@ -66,9 +70,9 @@ def _type_attributes(v: Variable) -> dict:
     return out
 
 
-def _fmi2(build: dict, refs: dict[int, Variable], model_identifier: str) -> Element:
+def _fmi2(build: dict, refs: dict[int, Variable], model_identifier: str, sources: list[str]) -> Element:
     root = Element("fmiModelDescription", _root_attributes(build, 2))
-    _header(root, refs, model_identifier, 2)
+    _header(root, refs, model_identifier, 2, sources)
     variables = SubElement(root, "ModelVariables")
     index = {}
     for k, (vr, v) in enumerate(refs.items()):
@@ -92,9 +96,9 @@ def _fmi2(build: dict, refs: dict[int, Variable], model_identifier: str) -> Elem
     return root
 
 
-def _fmi3(build: dict, refs: dict[int, Variable], model_identifier: str) -> Element:
+def _fmi3(build: dict, refs: dict[int, Variable], model_identifier: str, sources: list[str]) -> Element:
     root = Element("fmiModelDescription", _root_attributes(build, 3))
-    _header(root, refs, model_identifier, 3)
+    _header(root, refs, model_identifier, 3, sources)
     variables = SubElement(root, "ModelVariables")
     SubElement(variables, "Float64", {"name": "time", "valueReference": "0", "causality": "independent",
                                       "variability": "continuous", "description": "simulation time", "unit": "s"})
@@ -122,8 +126,10 @@ def _fmi3(build: dict, refs: dict[int, Variable], model_identifier: str) -> Elem
 
 
 def _root_attributes(build: dict, fmi: int) -> dict:
+    needs = ("standalone C, the importer needs nothing else" if build.get("runtime") == "c" else
+             f"Python-hosted: the importer needs {build.get('needs', 'a Python with the dependencies of armrobot')}")
     return root_attributes(fmi, build["model_name"], build["token"], "Kinarm exoskeleton (and arm) closed-chain "
-                           "plant; " + build.get("plant_check", "plant: full (Exudyn)"))
+                           f"plant; {build.get('plant_check', 'plant: full (Exudyn)')}; {needs}")
 
 
 def root_attributes(fmi: int, model_name: str, token: str, description: str) -> dict:
@@ -137,8 +143,9 @@ def root_attributes(fmi: int, model_name: str, token: str, description: str) -> 
             **({"numberOfEventIndicators": "0"} if fmi == 2 else {})}
 
 
-def model_description(build: dict, model_identifier: str) -> bytes:
-    """modelDescription.xml (UTF-8) of an FMU of `build` (FMI version `build["fmi"]`)."""
-    root = (_fmi2 if build["fmi"] == 2 else _fmi3)(build, value_references(build), model_identifier)
+def model_description(build: dict, model_identifier: str, sources: list[str] | None = None) -> bytes:
+    """modelDescription.xml (UTF-8) of an FMU of `build` (FMI version `build["fmi"]`), whose C
+    files in sources/ are `sources` (listed for FMI 2.0)."""
+    root = (_fmi2 if build["fmi"] == 2 else _fmi3)(build, value_references(build), model_identifier, sources or [])
     indent(root)
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8") + b"\n"

@@ -1,4 +1,4 @@
-"""The Python side of an FMU instance: what the FMU binary (``fmu/native``) calls.
+"""The Python side of a Python-hosted FMU instance: what its binary (``fmu/native/python``) calls.
 
 One :class:`Slave` per FMU instance, the same for FMI 2.0 and 3.0. Every method returns
 ``(status, payload)``: an FMI status (equal in both versions) and bytes. Values travel as
@@ -69,15 +69,8 @@ class Slave:
         self.log = deque()
         self.refused: list[str] = []  # parameters refused before initialisation
         self._resolved: dict[tuple[str, bytes], list[str]] = {}  # value references -> names, by request
-        self._kernel_cache: dict = {}  # the native kernel's static part (armrobot.fmu.kernel.pack)
-        self._kernel_on = False
         self._info(f"instance {instance_name!r} of {self.unit.build['robot']} (arm {self.unit.build['arm']}), "
                    f"Python {sys.version.split()[0]}")
-        from .kernel import setting
-
-        warning = setting()[1]  # a value of ARMROBOT_FMU_KERNEL it does not know: said once, here
-        if warning:
-            self.log.append((WARNING, "logStatusWarning", f"armrobot FMU: {warning}"))
 
     # -- logging -------------------------------------------------------------------
     def _error(self, message: str) -> tuple[int, bytes]:
@@ -165,10 +158,6 @@ class Slave:
             return self._error(f"get {kind}: {e}")
 
     # -- life cycle ----------------------------------------------------------------
-    def setup_experiment(self, start_time: float) -> tuple[int, bytes]:
-        self.unit.time = float(start_time)
-        return OK, EMPTY
-
     def enter_initialization_mode(self, start_time: float) -> tuple[int, bytes]:
         # a provisional plant, so that outputs read in Initialization Mode are valid; its
         # errors (e.g. from parameters still to be set) are reported when the mode ends
@@ -204,29 +193,6 @@ class Slave:
         self.unit.reset()
         self.refused = []
         return OK, EMPTY
-
-    # -- the binary's native kernel (see armrobot.fmu.kernel) ------------------------------
-    def kernel(self) -> tuple[int, bytes]:
-        """The native kernel at the current state, or empty bytes: the binary then forwards
-        every call here. A failure only costs speed: it is logged and the kernel stays off."""
-        from .kernel import pack
-
-        try:
-            blob = pack(self.unit, self._kernel_cache)
-        except Exception as e:
-            self.log.append((WARNING, "logStatusWarning", f"armrobot FMU: native kernel off: {e}"))
-            blob = EMPTY
-        on = len(blob) > 1  # NEVER (one byte) and b'' are both "no kernel"
-        if on != self._kernel_on:
-            self._kernel_on = on
-            self._info("native kernel on: the binary steps the reduced plant" if on else "native kernel off")
-        return OK, blob
-
-    def kernel_sync(self, data: bytes) -> tuple[int, bytes]:
-        """Take over the state the native kernel reached (before any call it forwards)."""
-        from .kernel import apply_sync
-
-        return self._guarded(apply_sync, self.unit, data)
 
     # -- FMU state (held by the binary as these bytes) ----------------------------------
     def get_state(self) -> tuple[int, bytes]:

@@ -31,8 +31,8 @@ from armrobot.plant.control import loads_from_outputs, variables
 from armrobot.plant.reduced import NotReducible, ReducedEquations
 from armrobot.plant.reduced_plant import ReducedPlant, ReducedStepper
 from armrobot.plant.replay import initial_state
-from armrobot.plant.stepping import SteppingPlant
-from armrobot.plant.system import Plant
+from armrobot.plant.stepping import SteppingPlant, equal_steps
+from armrobot.plant.system import Plant, shown_in
 
 BUILD_FILE, DESCRIPTION_FILE = "armrobot_build.json", "armrobot_description.json"
 REDUCED_FILE = "armrobot_reduced.json"  # the reduced equations checked at build time (plant: reduced)
@@ -168,6 +168,69 @@ def check_runnable(plant: Plant, arm: str) -> None:
         raise ArmrobotError(f"model {desc.name!r}: no weld {WELD!r} between the hand and the robot")
 
 
+MAX_INTERNAL_STEPS = 1_000_000  # internal steps one doStep may take (1000 s at the default 1 ms): more is refused
+
+
+def reduced_start(stepper: ReducedStepper, angles: dict[str, float], rates: dict[str, float]):
+    """The reduced state (θ1, θ2, θ1', θ2') of the start angles and rates (rad, rad/s; Kinarm's
+    L1Ang and L2Ang) through the exact map, refused (ArmrobotError) where it puts a coordinate
+    out of its range: the C unit's start, operation for operation."""
+    desc = stepper.description
+    pre = channels.robot_prefix(desc)
+    values = channels.coordinates_from_angles(desc, {pre + k: v for k, v in angles.items()})
+    speeds = channels.coordinate_rates(desc, {pre + k: v for k, v in rates.items()})
+    names = stepper.reduced.equations.coordinates
+    x = tuple(float(values[c]) for c in names) + tuple(float(speeds[c]) for c in names)
+    for i, low, high, c0, s1, s2 in stepper.range_checks:
+        q = c0 + s1 * x[0] + s2 * x[1]
+        if not low <= q <= high:
+            c = stepper.plant.coordinates[i]
+            scale, unit = shown_in(c)
+            raise ArmrobotError(f"{desc.label}: the start angles put coordinate {c.name!r} at {q * scale:.4g}{unit}, "
+                                f"outside its range [{c.range[0] * scale:.4g}, {c.range[1] * scale:.4g}]")
+    return x
+
+
+def as_built(build: dict, side: str, height: float | None = None, mass: float | None = None) -> bool:
+    """Whether `side` and, with an arm, the subject's stature `height` (m) and mass `mass` (kg)
+    are those the FMU was built for (its embedded description holds)."""
+    if side != build["side"]:
+        return False
+    if build["arm"] == "none":
+        return True
+    subject = built_subject(build)
+    return height == subject.height and mass == subject.mass
+
+
+def description_for(build: dict, embedded: dict, side: str, height: float | None = None, mass: float | None = None,
+                    checked: bool = False):
+    """The description of an FMU built with `build` (its embedded description `embedded`, whose
+    schema check `checked` says is done) for `side` and, with an arm, a subject of stature
+    `height` (m) and mass `mass` (kg), without friction; refused (UnitError) for a description
+    file's FMU at another side or subject."""
+    if as_built(build, side, height, mass):
+        return from_dict(embedded, "embedded description", schema=not checked)
+    if build["robot"] not in library.ROBOTS:
+        raise UnitError(f"initialisation: this FMU was built from the description file {build['robot']!r}; its side "
+                        "and subject are fixed (build another FMU for another side or subject)")
+    if build["arm"] == "none":
+        return library.model(build["robot"], side, build["parameters"])
+    # the built subject's sex and measured lengths, at the new stature and mass
+    subject = replace(built_subject(build), height=float(height), mass=float(mass))
+    low, high = build.get("subject_heights") or (-math.inf, math.inf)
+    if not low <= subject.height <= high:
+        raise UnitError(f"initialisation: arm.subject.height = {subject.height!r} m is outside [{low:.4g}, "
+                        f"{high:.4g}] m, the statures {build['robot']} can be fitted to")
+    return library.coupled(build["robot"], side, build["parameters"], subject, build["arm"] == "passive",
+                           fit=build["fit_to_subject"])
+
+
+def motor_friction(desc, motor: str, viscous: float, coulomb: float) -> JointFriction:
+    """The joint friction `robot.friction.enabled` adds on `motor`'s coordinate (N·m·s/rad, N·m)."""
+    pre = "robot." if any(a.name.startswith("robot.") for a in desc.actuators) else ""
+    return JointFriction(f"{pre}{motor}_friction", desc.actuator(pre + motor).coordinate, viscous, coulomb)
+
+
 class PlantUnit:
     """State, initialisation and stepping of the plant behind an FMU instance."""
 
@@ -192,6 +255,7 @@ class PlantUnit:
         self.values = {n: v.start for n, v in self.variables.items()}
         self.values.update({n: 0.0 for n, v in self.variables.items() if v.causality == "output"})
         self.plant = None
+        self._built_for = None  # the structural parameters of the plant (see _structure)
         self.started = False  # out of Initialization Mode
         self.dirty = False    # a parameter changed since the plant was built
         self.time = 0.0
@@ -229,35 +293,24 @@ class PlantUnit:
     def description(self):
         """The model description for the current parameters (the embedded one when they are the defaults)."""
         b, v = self.build, self.values
-        if self._as_built():
-            desc = from_dict(self._description, "embedded description", schema=not self._description_checked)
-        elif b["robot"] not in library.ROBOTS:
-            raise UnitError(f"initialisation: this FMU was built from the description file {b['robot']!r}; its side "
-                            "and subject are fixed (build another FMU for another side or subject)")
-        elif b["arm"] == "none":
-            desc = library.model(b["robot"], v["side"], b["parameters"])
-        else:  # the built subject's sex and measured lengths, at the new stature and mass
-            subject = replace(built_subject(b), height=float(v["arm.subject.height"]), mass=float(v["arm.subject.mass"]))
-            desc = library.coupled(b["robot"], v["side"], b["parameters"], subject, b["arm"] == "passive",
-                                   fit=b["fit_to_subject"])
+        subject = (v["arm.subject.height"], v["arm.subject.mass"]) if b["arm"] != "none" else (None, None)
+        desc = description_for(b, self._description, v["side"], *subject, checked=self._description_checked)
         desc = replace(desc, assembly_tolerance=float(v["solver.assembly_tolerance"]))
         if v["robot.friction.enabled"]:
-            pre = "robot." if b["arm"] != "none" else ""
             desc = replace(desc, frictions=desc.frictions + tuple(
-                JointFriction(f"{pre}{m}_friction", desc.actuator(pre + m).coordinate,
-                              float(v[f"robot.{m}.friction.viscous"]), float(v[f"robot.{m}.friction.coulomb"]))
+                motor_friction(desc, m, float(v[f"robot.{m}.friction.viscous"]), float(v[f"robot.{m}.friction.coulomb"]))
                 for m in ("motor1", "motor2")))
         return desc
 
     def _as_built(self) -> bool:
         """Whether side and subject are those the FMU was built for (its embedded description holds)."""
         b, v = self.build, self.values
-        if v["side"] != b["side"]:
-            return False
-        if b["arm"] == "none":
-            return True
-        subject = built_subject(b)
-        return v["arm.subject.height"] == subject.height and v["arm.subject.mass"] == subject.mass
+        subject = (v["arm.subject.height"], v["arm.subject.mass"]) if b["arm"] != "none" else (None, None)
+        return as_built(b, v["side"], *subject)
+
+    def _structure(self) -> tuple:
+        """The values of the parameters the plant is built for (all but the tunable ones)."""
+        return tuple(self.values[n] for n, v in self.variables.items() if v.causality == "parameter" and not v.tunable)
 
     def start(self) -> None:
         """Leave Initialization Mode: build the plant unless it is current, then fix the parameters."""
@@ -274,6 +327,7 @@ class PlantUnit:
         """The plant of the current parameters and what steps it: the exact reduced plant (RK4) when
         the FMU was built with it, else the stepping plant (one persistent solver)."""
         self.plant, self.dirty = Plant(self.description()), False
+        self._built_for = self._structure()
         step = float(self.values["solver.step_size"])
         if self.build.get("plant") == "reduced":
             self.fast = ReducedStepper(self._reduced_plant(), step)
@@ -313,14 +367,18 @@ class PlantUnit:
         s, e = float(self.values["robot.shoulder.phi_start"]), float(self.values["robot.elbow.phi_start"])
         ws, we = float(self.values["robot.shoulder.w_start"]), float(self.values["robot.elbow.w_start"])
         sign, offset = (1.0, 0.0) if self.values["side"] == "right" else (-1.0, math.pi)
+        angles = {"L1Ang": offset + sign * s, "L2Ang": offset + sign * (s + e)}
+        rates = {"L1Ang": sign * ws, "L2Ang": sign * (ws + we)}
+        self._loads, self.applied_inputs = {}, {}
         try:
-            self.q, self.v = initial_state(self.plant, {"L1Ang": offset + sign * s, "L2Ang": offset + sign * (s + e)},
-                                           {"L1Ang": sign * ws, "L2Ang": sign * (ws + we)})
+            if isinstance(self.fast, ReducedStepper):  # the exact map of the start angles, as the C unit's
+                self.fast.set_reduced_state(reduced_start(self.fast, angles, rates), self.time)
+            else:
+                self.q, self.v = initial_state(self.plant, angles, rates)
+                self._restart()
         except ArmrobotError as err:
             self.plant = None
             raise UnitError(f"initialisation: {err}") from None
-        self._loads, self.applied_inputs = {}, {}
-        self._restart()
         # the state as the stepper holds it: the reduced plant's is the exact map of the motor
         # angles, not the assembly's Newton result (equal within its tolerance), as later steps
         self.q, self.v = self.fast.state()
@@ -332,11 +390,16 @@ class PlantUnit:
         call of the persistent solver; consistent start accelerations are recomputed only when
         the inputs changed (zero-order hold: the accelerations jump with them)."""
         if not self.started or self.plant is None:
-            raise UnitError("doStep refused: the unit is not initialised (see the errors logged at initialisation)")
+            raise UnitError("doStep refused: the FMU is not initialised")
         if self.dirty:  # a tunable parameter changed: retuned in place, the motion goes on
             self.retune()
         if not (math.isfinite(step_size) and step_size > 0):
             raise UnitError(f"communication step size {step_size!r} must be positive")
+        internal = equal_steps(step_size, float(self.values["solver.step_size"]))
+        if internal > MAX_INTERNAL_STEPS:
+            raise UnitError(f"doStep over {step_size!r} s needs {internal:g} internal steps of at most solver.step_size "
+                            f"= {self.values['solver.step_size']!r} s, more than this FMU takes in one step "
+                            f"({MAX_INTERNAL_STEPS:g}): take shorter communication steps")
         inputs = {n: self.values[n] for n in self.inputs}
         bad = [n for n, x in inputs.items() if not math.isfinite(x)]
         if bad:
@@ -353,8 +416,11 @@ class PlantUnit:
             # the solver's state is undefined after a failed step: back to the last good one, with its
             # inputs, so that outputs read now (the weld wrench too) are those before the refused step
             self._loads, self.applied_inputs = before, held
+            self.values.update({n: held.get(n, 0.0) for n in self.inputs})
             self._restart()
-            raise UnitError(str(err)) from None
+            given = ", ".join(f"{n} = {x!r}" for n, x in inputs.items()) + f" {self.variables[self.inputs[-1]].unit}"
+            raise UnitError(f"{err}; the step from t = {current_time!r} s with {given} is refused, the state and "
+                            f"inputs stay those at t = {current_time!r} s") from None
         self.q, self.v = self.fast.state()
         self.time = current_time + step_size
         self._update_outputs()
@@ -411,7 +477,7 @@ class PlantUnit:
         self.applied_inputs = dict(state.get("applied_inputs", {}))
         self.started = bool(state["initialized"])
         if self.started:
-            if self.plant is None:
+            if self.plant is None or self._structure() != self._built_for:  # another side, subject, solver
                 self._build_plant()
             self.retune()
             self.q, self.v = np.array(state["q"]), np.array(state["v"])
@@ -419,18 +485,3 @@ class PlantUnit:
             self.fast.set_memory(state.get("memory"))  # what its next steps depend on besides the state
         else:
             self.plant, self.q, self.v = None, None, None
-
-    def resume(self, time: float, x: tuple[float, float, float, float], inputs: dict[str, float],
-               applied: dict[str, float]) -> None:
-        """Take over the state the FMU binary's native kernel reached (reduced plant only): time
-        (s), θ (rad) and θ' (rad/s), the inputs' current values and those held over the last step."""
-        if not isinstance(self.fast, ReducedStepper):
-            raise UnitError("kernel state given to a unit without the reduced plant")
-        self.values.update(inputs)
-        self.applied_inputs = dict(applied)
-        self._loads = loads_from_outputs(self.plant, applied) if applied else {}
-        self.fast.set_loads(self._loads)
-        self.q, self.v = self.fast.reduced.full_state(x)
-        self.time = float(time)
-        self.fast.set_state(self.q, self.v, self.time)
-        self._update_outputs()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 
@@ -57,12 +59,11 @@ class PassiveMoment:
     rate: float = 10.0
     damping: float = 0.0
 
-    def moment(self, q: float, qd: float) -> float:
-        """The moment (N·m) at angle `q` (rad) and rate `qd` (rad/s)."""
-        import math
-
-        return (self.k_low * math.exp(-self.rate * (q - self.q_low))
-                - self.k_high * math.exp(-self.rate * (self.q_high - q)) - self.damping * qd)
+    def moment(self, q: float, qd: float, exp=math.exp) -> float:
+        """The moment (N·m) at angle `q` (rad) and rate `qd` (rad/s); `exp` may be numpy's, which
+        overflows to inf where math's raises."""
+        return (self.k_low * exp(-self.rate * (q - self.q_low))
+                - self.k_high * exp(-self.rate * (self.q_high - q)) - self.damping * qd)
 
     def to_dict(self) -> dict:
         """JSON form of the passive moment."""
@@ -92,11 +93,9 @@ class JointFriction:
     coulomb: float = 0.0
     smoothing: float = 0.05
 
-    def moment(self, q: float, qd: float) -> float:
-        """The friction moment (N·m) at rate `qd` (rad/s); `q` is unused."""
-        import math
-
-        return -self.viscous * qd - self.coulomb * math.tanh(qd / self.smoothing)
+    def moment(self, q: float, qd: float, tanh=math.tanh) -> float:
+        """The friction moment (N·m) at rate `qd` (rad/s); `q` is unused; `tanh` may be numpy's."""
+        return -self.viscous * qd - self.coulomb * tanh(qd / self.smoothing)
 
     def to_dict(self) -> dict:
         """JSON form of the friction element."""

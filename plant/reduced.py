@@ -175,12 +175,12 @@ class ReducedEquations:
         return json.dumps(self.to_dict(), indent=1)
 
 
-def _terms_function(eq: ReducedEquations) -> Callable[[float, float, float, float], tuple]:
-    """(M̄11, M̄12, M̄22, c1, c2, g1, g2) (kg·m², N·m) at θ = (t1, t2) rad, θ' = (w1, w2) rad/s."""
+def _terms_function(eq: ReducedEquations, cos=math.cos, sin=math.sin) -> Callable[[float, float, float, float], tuple]:
+    """(M̄11, M̄12, M̄22, c1, c2, g1, g2) (kg·m², N·m) at θ = (t1, t2) rad, θ' = (w1, w2) rad/s;
+    `cos` and `sin` may be numpy's, which give NaN where math's raise (IEEE arithmetic, as C)."""
     s1, s2 = (float(x) for x in eq.sigma)
     (a11, b11, c11), (a12, b12, c12), (a22, b22, c22) = eq.mass
     (g10, g11, g12, g13, g14, g15, g16), (g20, g21, g22, g23, g24, g25, g26) = eq.gravity
-    cos, sin = math.cos, math.sin
 
     def terms(t1: float, t2: float, w1: float, w2: float) -> tuple:
         d = s1 * t1 + s2 * t2
@@ -339,13 +339,14 @@ class ForceMap:
     def records(self) -> list[tuple[PassiveMoment | JointFriction, int, float, float, float]]:
         """Each element with its coordinate's index and the map q_j = offset + s1 θ1 + s2 θ2 it is
         evaluated on, in evaluation order (what the FMU binary's native kernel evaluates too)."""
+        return [(m, *self.map_of(m.coordinate)) for m in self.elements.values()]
+
+    def map_of(self, coordinate: str) -> tuple[int, float, float, float]:
+        """Coordinate `coordinate`'s index and its map q = offset + s1 θ1 + s2 θ2: (index, offset, s1, s2)."""
         eq, (t1, t2) = self._equations, self._equations.theta_ref
-        out = []
-        for m in self.elements.values():
-            i = eq.names.index(m.coordinate)
-            s1, s2 = eq.S[i]
-            out.append((m, i, eq.q_ref[i] - s1 * t1 - s2 * t2, s1, s2))
-        return out
+        i = eq.names.index(coordinate)
+        s1, s2 = eq.S[i]
+        return i, eq.q_ref[i] - s1 * t1 - s2 * t2, s1, s2
 
     def retune(self, name: str, **values: float) -> None:
         """Change parameters of element `name` (e.g. viscous=…, coulomb=… of a friction)."""
@@ -363,6 +364,15 @@ class ForceMap:
         for moment, offset, s1, s2 in self._terms:
             m = moment(offset + s1 * t1 + s2 * t2, s1 * w1 + s2 * w2)
             f1, f2 = f1 + s1 * m, f2 + s2 * m
+        return f1, f2
+
+    def ieee(self, t1: float, t2: float, w1: float, w2: float) -> tuple[float, float]:
+        """:meth:`__call__` in IEEE arithmetic (numpy's exp and tanh: inf and NaN instead of raising)."""
+        f1 = f2 = 0.0
+        for m, _, offset, s1, s2 in self.records():
+            kind = {"exp": np.exp} if isinstance(m, PassiveMoment) else {"tanh": np.tanh}
+            v = m.moment(offset + s1 * t1 + s2 * t2, s1 * w1 + s2 * w2, **kind)
+            f1, f2 = f1 + s1 * v, f2 + s2 * v
         return f1, f2
 
 

@@ -22,12 +22,21 @@ from scipy.interpolate import CubicHermiteSpline
 from armrobot.errors import ArmrobotError
 
 from .dynamics import Motion, check_loads, check_ranges, equal_steps
-from .reduced import ForceMap, NotReducible, ReducedEquations, derive
+from .reduced import ForceMap, NotReducible, ReducedEquations, _terms_function, derive
 from .stepping import SteppingPlant
 from .system import Plant, shown_in
 
 State = tuple[float, float, float, float]  # θ1, θ2 (rad), θ1', θ2' (rad/s)
 PLANTS = ("reduced", "full")
+
+
+class StepRefused(ArmrobotError):
+    """A step the reduced plant refuses (a state not finite, a coordinate out of its range) and
+    the time (s) of the internal step at which it happened; nothing changed."""
+
+    def __init__(self, message: str, time: float):
+        super().__init__(message)
+        self.time = time
 
 
 class ReducedPlant:
@@ -67,9 +76,10 @@ class ReducedPlant:
 
     # -- integration ----------------------------------------------------------------
     def rk4_step(self, x: State, h: float, u0: tuple[float, float], um: tuple[float, float],
-                 u1: tuple[float, float]) -> State:
-        """One RK4 step of length h (s) with the reduced loads at its start, middle and end."""
-        acc = self._acceleration
+                 u1: tuple[float, float], acc=None) -> State:
+        """One RK4 step of length h (s) with the reduced loads at its start, middle and end (`acc`:
+        the acceleration function, by default this plant's)."""
+        acc = acc or self._acceleration
         t1, t2, w1, w2 = x
         a1, a2 = acc(t1, t2, w1, w2, *u0)
         hh = 0.5 * h
@@ -83,15 +93,50 @@ class ReducedPlant:
         return (t1 + s * (v1 + 2.0 * p1 + 2.0 * q1 + e1), t2 + s * (v2 + 2.0 * p2 + 2.0 * q2 + e2),
                 w1 + s * (a1 + 2.0 * b1 + 2.0 * c1 + d1), w2 + s * (a2 + 2.0 * b2 + 2.0 * c2 + d2))
 
-    def advance(self, x: State, span: float, loads: tuple[float, float], max_step: float) -> State:
-        """Integrate over `span` (s) with constant reduced loads, in equal steps of at most `max_step`."""
+    def advance(self, x: State, span: float, loads: tuple[float, float], max_step: float, time: float = 0.0,
+                checks: list[tuple] | None = None) -> State:
+        """Integrate over `span` (s) from `time` with constant reduced loads, in equal steps of at most
+        `max_step`; every internal step's state is checked as :meth:`check` does (StepRefused)."""
         steps = equal_steps(span, max_step)
         h = span / steps
-        for _ in range(steps):
-            x = self.rk4_step(x, h, loads, loads, loads)
-        if not all(map(math.isfinite, x)):
-            raise ArmrobotError(f"{self.plant.description.label}: reduced plant diverged (state {x})")
+        for k in range(steps):
+            try:
+                x = self.rk4_step(x, h, loads, loads, loads)
+            except (OverflowError, ValueError, ZeroDivisionError):  # math raises where C gets inf or NaN
+                x = self.ieee_step(x, h, loads)
+            self.check(x, time + (k + 1) * h, checks or ())
         return x
+
+    def ieee_step(self, x: State, h: float, loads: tuple[float, float]) -> State:
+        """:meth:`rk4_step` with held loads in IEEE arithmetic, as C computes it: where math's
+        functions raise, numpy's give inf or NaN, which :meth:`check` then names."""
+        import numpy as np
+
+        terms = _terms_function(self.equations, np.cos, np.sin)
+        with np.errstate(all="ignore"):
+            acc = _acceleration_function(terms, self.forces, ieee=True)
+            return tuple(float(v) for v in self.rk4_step(tuple(map(np.float64, x)), h, loads, loads, loads, acc))
+
+    def check(self, x: State, time: float, checks) -> None:
+        """Raise StepRefused naming the first component of `x` that is not finite, else the first
+        coordinate of `checks` (ReducedStepper.range_checks) outside its range, at `time` (s); the
+        order and the messages of the C plant's check."""
+        for i, value in enumerate(x):
+            if not math.isfinite(value):
+                name = self.equations.coordinates[i % 2]
+                raise StepRefused(f"{self.plant.description.label}: forward dynamics: "
+                                  f"{'the rate of ' if i >= 2 else ''}coordinate {name!r} = {value!r} at t = "
+                                  f"{time:.6g} s is not finite (the reduced plant diverged)", time)
+        t1, t2 = x[0], x[1]
+        for i, low, high, c0, s1, s2 in checks:
+            q = c0 + s1 * t1 + s2 * t2
+            if not low <= q <= high:
+                c = self.plant.coordinates[i]
+                scale, unit = shown_in(c)
+                raise StepRefused(f"{self.plant.description.label}: forward dynamics: coordinate {c.name!r} = "
+                                  f"{q * scale:.4g}{unit} at t = {time:.6g} s is outside its range "
+                                  f"[{c.range[0] * scale:.4g}, {c.range[1] * scale:.4g}] (towards a dead centre?)",
+                                  time)
 
     def forward(self, times: np.ndarray, loads: dict[str, np.ndarray], q0: np.ndarray, v0: np.ndarray,
                 max_step: float = 1e-3, controller=None) -> Motion:
@@ -140,16 +185,19 @@ def use(plant: Plant, choice: str | None = None, equations: ReducedEquations | N
     return line
 
 
-def _acceleration_function(terms, forces: ForceMap):
-    """θ''(t1, t2, w1, w2, u1, u2): M̄ θ'' = u + g - c + friction and passive moments, 2×2 in closed form."""
+def _acceleration_function(terms, forces: ForceMap, ieee: bool = False):
+    """θ''(t1, t2, w1, w2, u1, u2): M̄ θ'' = u + g - c + friction and passive moments, 2×2 in closed
+    form; `ieee`: the forces in IEEE arithmetic (:meth:`ForceMap.ieee`)."""
     def acceleration(t1: float, t2: float, w1: float, w2: float, u1: float, u2: float) -> tuple[float, float]:
         m11, m12, m22, c1, c2, g1, g2 = terms(t1, t2, w1, w2)
         r1, r2 = u1 + g1 - c1, u2 + g2 - c2
         det = m11 * m22 - m12 * m12
         return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
 
+    evaluate = forces.ieee if ieee else forces
+
     def with_forces(t1: float, t2: float, w1: float, w2: float, u1: float, u2: float) -> tuple[float, float]:
-        f1, f2 = forces(t1, t2, w1, w2)
+        f1, f2 = evaluate(t1, t2, w1, w2)
         return acceleration(t1, t2, w1, w2, u1 + f1, u2 + f2)
 
     return with_forces if forces else acceleration  # the elements are fixed (a retune changes their values)
@@ -252,13 +300,20 @@ class ReducedStepper:
 
     def step(self, h: float) -> None:
         """One RK4 step of `h` (s) under the loads set."""
-        self._commit(self.reduced.rk4_step(self._require_state(), h, self._u, self._u, self._u), h)
+        x = self.reduced.rk4_step(self._require_state(), h, self._u, self._u, self._u)
+        self.reduced.check(x, self.time + h, self.range_checks)
+        self.x, self.time = x, self.time + h
 
     def advance(self, duration: float, steps: int | None = None) -> None:
         """Integrate `duration` (s) with the loads held, in `steps` equal steps (default: the fewest
-        of at most :attr:`max_step`)."""
+        of at most :attr:`max_step`), each checked (StepRefused: the state stays where it was)."""
         step = duration / steps if steps else self.max_step
-        self._commit(self.reduced.advance(self._require_state(), duration, self._u, step), duration)
+        x = self.reduced.advance(self._require_state(), duration, self._u, step, self.time, self.range_checks)
+        self.x, self.time = x, self.time + duration
+
+    def set_reduced_state(self, x: State, time: float) -> None:
+        """Start from the reduced state x = (θ1, θ2, θ1', θ2') at `time` (s)."""
+        self.x, self.time = tuple(map(float, x)), float(time)
 
     def restart(self, before: dict[str, float] | None = None) -> None:
         """Nothing to do: RK4 carries no accelerations from step to step (the stepping plant's
@@ -271,18 +326,6 @@ class ReducedStepper:
 
     def set_memory(self, memory: dict | None) -> None:
         """Nothing to take back (see :meth:`memory`)."""
-
-    def _commit(self, x: State, duration: float) -> None:
-        t1, t2 = x[0], x[1]
-        for i, low, high, c0, s1, s2 in self.range_checks:
-            q = c0 + s1 * t1 + s2 * t2
-            if not low <= q <= high:
-                c = self.plant.coordinates[i]
-                scale, unit = shown_in(c)
-                raise ArmrobotError(f"{self.description.label}: forward dynamics: coordinate {c.name!r} = "
-                                    f"{q * scale:.4g}{unit} at t = {self.time + duration:.6g} s is outside its range "
-                                    f"[{c.range[0] * scale:.4g}, {c.range[1] * scale:.4g}] (towards a dead centre?)")
-        self.x, self.time = x, self.time + duration
 
     def output_positions(self) -> dict[str, float]:
         """Position outputs (m) of the full model at the current state."""

@@ -1,11 +1,11 @@
-/* The reduced plant's native kernel; see kernel.h.
+/* The exact reduced plant in C; see reduced.h.
  *
  * Every arithmetic expression of the step is written in the order Python evaluates its
  * counterpart (left to right, no reassociation, no fused multiply-add), and the
  * transcendental functions are glibc's, which Python's math module calls too: the state
  * after a step is bit-identical to ReducedStepper's.
  */
-#include "kernel.h"
+#include "reduced.h"
 
 #include <limits.h>
 #include <math.h>
@@ -34,7 +34,7 @@ typedef struct { double R[9], p[3], axis[3], w[3], alpha[3], acc[3], F[3], N[3];
 typedef struct { unsigned vr; int element, relative; double point[3], direction[3]; } Position;
 typedef struct { unsigned vr; int kind; size_t index; } Slot; /* sorted by vr */
 
-struct Kernel {
+struct Reduced {
     double time, x[4], max_step, sigma[2];
     double mass[9];     /* a11 b11 c11 a12 b12 c12 a22 b22 c22 */
     double gravity[14]; /* g10..g16, g20..g26 */
@@ -54,7 +54,6 @@ struct Kernel {
     /* state-dependent work, allocated at load */
     double *q, *qd, *qdd; /* per COORDS row */
     Pose *poses;
-    double *sync;
     int coords_ready, poses_ready, wrench_state;
     double wrench[6];
 };
@@ -71,7 +70,7 @@ static double force_moment(const Force *f, double q, double qd)
 }
 
 /* ForceMap.__call__: the reduced force of every element, evaluated on its own coordinate */
-static void reduced_forces(const Kernel *k, double t1, double t2, double w1, double w2, double *f1, double *f2)
+static void reduced_forces(const Reduced *k, double t1, double t2, double w1, double w2, double *f1, double *f2)
 {
     double r1 = 0.0, r2 = 0.0;
     for (size_t i = 0; i < k->n_forces; ++i) {
@@ -85,7 +84,7 @@ static void reduced_forces(const Kernel *k, double t1, double t2, double w1, dou
 }
 
 /* _acceleration_function: θ'' from M̄ θ'' = u + g - c (+ forces), the terms of _terms_function */
-static void acceleration(const Kernel *k, double t1, double t2, double w1, double w2, double u1, double u2,
+static void acceleration(const Reduced *k, double t1, double t2, double w1, double w2, double u1, double u2,
                          double *a1, double *a2)
 {
     if (k->n_forces) { /* Python adds no force term at all without elements (-0.0 + 0.0 is +0.0) */
@@ -113,19 +112,20 @@ static void acceleration(const Kernel *k, double t1, double t2, double w1, doubl
     *a2 = (m11 * r2 - m12 * r1) / det;
 }
 
-/* ReducedPlant.rk4_step with the loads held (u0 = um = u1) */
-static void rk4_step(const Kernel *k, double x[4], double h, double u1, double u2)
+/* ReducedPlant.rk4_step: the reduced loads at the step's start (u0), middle (um) and end (u1) */
+static void rk4_step(const Reduced *k, double x[4], double h, const double u0[2], const double um[2],
+                     const double u1[2])
 {
     double t1 = x[0], t2 = x[1], w1 = x[2], w2 = x[3];
     double a1, a2, b1, b2, c1, c2, d1, d2;
-    acceleration(k, t1, t2, w1, w2, u1, u2, &a1, &a2);
+    acceleration(k, t1, t2, w1, w2, u0[0], u0[1], &a1, &a2);
     double hh = 0.5 * h;
     double p1 = w1 + hh * a1, p2 = w2 + hh * a2, v1 = w1, v2 = w2;
-    acceleration(k, t1 + hh * w1, t2 + hh * w2, p1, p2, u1, u2, &b1, &b2);
-    acceleration(k, t1 + hh * p1, t2 + hh * p2, w1 + hh * b1, w2 + hh * b2, u1, u2, &c1, &c2);
+    acceleration(k, t1 + hh * w1, t2 + hh * w2, p1, p2, um[0], um[1], &b1, &b2);
+    acceleration(k, t1 + hh * p1, t2 + hh * p2, w1 + hh * b1, w2 + hh * b2, um[0], um[1], &c1, &c2);
     double q1 = w1 + hh * b1, q2 = w2 + hh * b2;
     double e1 = w1 + h * c1, e2 = w2 + h * c2;
-    acceleration(k, t1 + h * q1, t2 + h * q2, e1, e2, u1, u2, &d1, &d2);
+    acceleration(k, t1 + h * q1, t2 + h * q2, e1, e2, u1[0], u1[1], &d1, &d2);
     double s = h / 6.0;
     x[0] = t1 + s * (v1 + 2.0 * p1 + 2.0 * q1 + e1);
     x[1] = t2 + s * (v2 + 2.0 * p2 + 2.0 * q2 + e2);
@@ -133,8 +133,13 @@ static void rk4_step(const Kernel *k, double x[4], double h, double u1, double u
     x[3] = w2 + s * (a2 + 2.0 * b2 + 2.0 * c2 + d2);
 }
 
+void reduced_acceleration(const Reduced *k, const double x[4], const double u[2], double a[2])
+{
+    acceleration(k, x[0], x[1], x[2], x[3], u[0], u[1], &a[0], &a[1]);
+}
+
 /* ReducedPlant.reduced_loads of the inputs' values (current or applied), as PlantUnit maps them */
-static void reduced_loads(const Kernel *k, int applied, double *u1, double *u2)
+void reduced_loads(const Reduced *k, int applied, double u[2])
 {
     double r1 = 0.0, r2 = 0.0;
     for (size_t i = 0; i < k->n_inputs; ++i) {
@@ -143,60 +148,71 @@ static void reduced_loads(const Kernel *k, int applied, double *u1, double *u2)
         r1 = r1 + in->s1 * load;
         r2 = r2 + in->s2 * load;
     }
-    *u1 = r1;
-    *u2 = r2;
+    u[0] = r1;
+    u[1] = r2;
 }
 
-/* ReducedStepper._commit's range check */
-static int in_ranges(const Kernel *k, const double x[4])
+/* ReducedStepper's check of an internal step's state: every component finite, then every
+ * ranged coordinate inside its range; 1 if it passes, else 0 with `outcome` filled. */
+static int state_passes(const Reduced *k, const double x[4], double time, StepOutcome *outcome)
 {
+    for (size_t i = 0; i < 4; ++i)
+        if (!isfinite(x[i])) {
+            *outcome = (StepOutcome){STEP_DIVERGED, i, x[i], time, 0.0};
+            return 0;
+        }
     for (size_t i = 0; i < k->n_ranges; ++i) {
         const Range *r = &k->ranges[i];
         double q = r->c0 + r->s1 * x[0] + r->s2 * x[1];
-        if (!(r->low <= q && q <= r->high))
+        if (!(r->low <= q && q <= r->high)) {
+            *outcome = (StepOutcome){STEP_RANGE, i, q, time, 0.0};
             return 0;
+        }
     }
     return 1;
 }
 
 /* the state or the applied inputs changed: every cached output is stale */
-static void invalidate_outputs(Kernel *k)
+static void invalidate_outputs(Reduced *k)
 {
     k->coords_ready = k->poses_ready = 0;
     k->wrench_state = WRENCH_UNKNOWN;
 }
 
-int kernel_step(Kernel *k, double t, double h)
+double reduced_internal_steps(const Reduced *k, double h)
 {
-    /* the refusals of Slave.do_step and PlantUnit.do_step: Python gives their messages */
-    if (!(fabs(t - k->time) <= 1e-9 * fmax(1.0, fabs(t))) || !(isfinite(h) && h > 0))
-        return 0;
-    for (size_t i = 0; i < k->n_inputs; ++i)
-        if (!isfinite(k->inputs[i].value))
-            return 0;
-    double n = ceil(h / k->max_step - 1e-9); /* plant.stepping.equal_steps */
-    n = n < 1.0 ? 1.0 : n;
-    if (!(n <= 1e9)) /* Python would grind through it; not a fast step */
-        return 0;
-    double hs = h / n, u1, u2, x[4];
-    reduced_loads(k, 0, &u1, &u2);
+    double n = ceil(h / k->max_step - 1e-9); /* 0.01 / 0.001 is 10.000000000000002 */
+    return n < 1.0 ? 1.0 : n;
+}
+
+int reduced_step(Reduced *k, double t, double h, double max_steps, StepOutcome *outcome)
+{
+    double n = reduced_internal_steps(k, h);
+    if (!(n <= max_steps)) {
+        *outcome = (StepOutcome){STEP_TOO_MANY, 0, 0.0, t, n};
+        return STEP_TOO_MANY;
+    }
+    double hs = h / n, u[2], x[4];
+    reduced_loads(k, 0, u);
     memcpy(x, k->x, sizeof x);
-    for (long s = 0; s < (long)n; ++s)
-        rk4_step(k, x, hs, u1, u2);
-    if (!(isfinite(x[0]) && isfinite(x[1]) && isfinite(x[2]) && isfinite(x[3])) || !in_ranges(k, x))
-        return 0;
+    for (double s = 0.0; s < n; s += 1.0) {
+        rk4_step(k, x, hs, u, u, u);
+        if (!state_passes(k, x, t + (s + 1.0) * hs, outcome))
+            return outcome->kind;
+    }
     memcpy(k->x, x, sizeof x);
     k->time = t + h; /* PlantUnit.do_step: current_time + step_size */
     for (size_t i = 0; i < k->n_inputs; ++i)
         k->inputs[i].applied = k->inputs[i].value;
     invalidate_outputs(k);
-    return 1;
+    *outcome = (StepOutcome){STEP_DONE, 0, 0.0, k->time, n};
+    return STEP_DONE;
 }
 
 /* -- coordinates and the kinematic tree ------------------------------------------------ */
 
 /* q, q', q'' of every COORDS row at the state, with the reduced accelerations (a1, a2) */
-static void coordinates(Kernel *k, double a1, double a2)
+static void coordinates(Reduced *k, double a1, double a2)
 {
     const double *x = k->x;
     for (size_t i = 0; i < k->n_coords; ++i) {
@@ -213,7 +229,7 @@ static void coordinates(Kernel *k, double a1, double a2)
     }
 }
 
-static void ensure_coordinates(Kernel *k)
+static void ensure_coordinates(Reduced *k)
 {
     if (!k->coords_ready) /* q'' is only read by the wrench, which passes the accelerations */
         coordinates(k, 0.0, 0.0);
@@ -271,11 +287,11 @@ static void rotation_about(const double u[3], double q, double R[9])
 
 static const Pose GROUND_POSE = {{1, 0, 0, 0, 1, 0, 0, 0, 1}, {0}, {0}, {0}, {0}, {0}, {0}, {0}};
 
-static const Pose *parent_pose(const Kernel *k, int parent) { return parent < 0 ? &GROUND_POSE : &k->poses[parent]; }
+static const Pose *parent_pose(const Reduced *k, int parent) { return parent < 0 ? &GROUND_POSE : &k->poses[parent]; }
 
 /* Every element's frame (R, p) in ground from the coordinates, parents first; with `rates`
  * also its angular velocity and acceleration and its origin's acceleration. */
-static void tree_pass(Kernel *k, int rates)
+static void tree_pass(Reduced *k, int rates)
 {
     for (size_t e = 0; e < k->n_elements; ++e) {
         const Element *el = &k->elements[e];
@@ -326,7 +342,7 @@ static void tree_pass(Kernel *k, int rates)
     }
 }
 
-static void ensure_poses(Kernel *k)
+static void ensure_poses(Reduced *k)
 {
     if (k->poses_ready)
         return;
@@ -338,7 +354,7 @@ static void ensure_poses(Kernel *k)
 /* -- outputs ------------------------------------------------------------------------- */
 
 /* as plant.control's variables(): y = offset (0 for a rate), then y + weight * q_row in order */
-static double affine_output(const Kernel *k, const Affine *a)
+static double affine_output(const Reduced *k, const Affine *a)
 {
     const double *v = a->kind == AFFINE_POSITION ? k->q : k->qd;
     double y = a->kind == AFFINE_POSITION ? a->offset : 0.0;
@@ -350,7 +366,7 @@ static double affine_output(const Kernel *k, const Affine *a)
 }
 
 /* direction · R_relᵀ (p_point - o_rel); direction · p_point relative to ground */
-static double position_output(const Kernel *k, const Position *o)
+static double position_output(const Reduced *k, const Position *o)
 {
     const Pose *E = &k->poses[o->element];
     double p[3];
@@ -368,7 +384,7 @@ static double position_output(const Kernel *k, const Position *o)
 
 /* Each element's inertial-minus-gravity wrench, summed over its subtree: F_e, and N_e about
  * its origin (children come after their parents, so one backward pass accumulates them). */
-static void inverse_dynamics(Kernel *k)
+static void inverse_dynamics(Reduced *k)
 {
     for (size_t e = 0; e < k->n_elements; ++e) {
         const Element *el = &k->elements[e];
@@ -409,7 +425,7 @@ static void inverse_dynamics(Kernel *k)
 }
 
 /* Q of COORDS row `row`: the force elements and the applied inputs acting on that coordinate */
-static double applied_force(const Kernel *k, int row)
+static double applied_force(const Reduced *k, int row)
 {
     const double *x = k->x;
     double Q = 0.0;
@@ -464,11 +480,11 @@ static int solve6(double A[36], double b[6], double x[6])
 /* The weld's force and moment about frame_a's origin on body_a (ground): the six path
  * joints' equations ID_k - Q_k = a_k·((P - p_k) × F + M) (rotation) or a_k·F (translation),
  * at the state with θ'' under the applied loads. */
-static int compute_wrench(Kernel *k)
+static int compute_wrench(Reduced *k)
 {
-    double u1, u2, a1, a2;
-    reduced_loads(k, 1, &u1, &u2);
-    acceleration(k, k->x[0], k->x[1], k->x[2], k->x[3], u1, u2, &a1, &a2);
+    double u[2], a1, a2;
+    reduced_loads(k, 1, u);
+    acceleration(k, k->x[0], k->x[1], k->x[2], k->x[3], u[0], u[1], &a1, &a2);
     coordinates(k, a1, a2);
     k->coords_ready = 1;
     tree_pass(k, 1);
@@ -497,7 +513,7 @@ static int compute_wrench(Kernel *k)
     return solve6(A, rhs, k->wrench);
 }
 
-static const Slot *find_slot(const Kernel *k, unsigned vr)
+static const Slot *find_slot(const Reduced *k, unsigned vr)
 {
     size_t lo = 0, hi = k->n_slots;
     while (lo < hi) {
@@ -512,7 +528,7 @@ static const Slot *find_slot(const Kernel *k, unsigned vr)
     return NULL;
 }
 
-static int output_value(Kernel *k, const Slot *s, double *value)
+static int output_value(Reduced *k, const Slot *s, double *value)
 {
     switch (s->kind) {
     case SLOT_INPUT: *value = k->inputs[s->index].value; return 1;
@@ -526,44 +542,83 @@ static int output_value(Kernel *k, const Slot *s, double *value)
     }
 }
 
-int kernel_get(Kernel *k, const unsigned *vr, size_t n, double *values)
+int reduced_get(Reduced *k, const unsigned *id, size_t n, double *values, unsigned *failed)
 {
     for (size_t i = 0; i < n; ++i) {
-        const Slot *s = find_slot(k, vr[i]);
-        if (!s || !output_value(k, s, &values[i]))
+        const Slot *s = find_slot(k, id[i]);
+        if (!s || !output_value(k, s, &values[i])) {
+            *failed = id[i];
             return 0;
+        }
     }
     return 1;
 }
 
-int kernel_set_inputs(Kernel *k, const unsigned *vr, size_t n, const double *values)
+int reduced_has(const Reduced *k, unsigned id) { return find_slot(k, id) != NULL; }
+
+int reduced_set_inputs(Reduced *k, const unsigned *id, size_t n, const double *values)
 {
-    for (size_t i = 0; i < n; ++i) { /* all or nothing: Python refuses each bad one with its message */
-        const Slot *s = find_slot(k, vr[i]);
+    for (size_t i = 0; i < n; ++i) { /* all or nothing */
+        const Slot *s = find_slot(k, id[i]);
         if (!s || s->kind != SLOT_INPUT || !isfinite(values[i]))
             return 0;
     }
     for (size_t i = 0; i < n; ++i)
-        k->inputs[find_slot(k, vr[i])->index].value = values[i];
+        k->inputs[find_slot(k, id[i])->index].value = values[i];
     return 1;
 }
 
-double kernel_time(const Kernel *k) { return k->time; }
-
-const double *kernel_sync(Kernel *k, size_t *size)
+void reduced_restore_inputs(Reduced *k)
 {
-    double *s = k->sync;
-    s[0] = k->time;
-    memcpy(s + 1, k->x, sizeof k->x);
-    for (size_t i = 0; i < k->n_inputs; ++i) {
-        s[5 + 2 * i] = k->inputs[i].value;
-        s[6 + 2 * i] = k->inputs[i].applied;
-    }
-    *size = (5 + 2 * k->n_inputs) * sizeof *s;
-    return s;
+    for (size_t i = 0; i < k->n_inputs; ++i)
+        k->inputs[i].value = k->inputs[i].applied;
 }
 
-/* -- parsing the KERNEL blob --------------------------------------------------------- */
+void reduced_set_input_values(Reduced *k, const double *current, const double *applied)
+{
+    for (size_t i = 0; i < k->n_inputs; ++i) {
+        k->inputs[i].value = current[i];
+        k->inputs[i].applied = applied[i];
+    }
+    invalidate_outputs(k); /* the wrench depends on the applied inputs */
+}
+
+size_t reduced_input_count(const Reduced *k) { return k->n_inputs; }
+unsigned reduced_input_id(const Reduced *k, size_t i) { return k->inputs[i].vr; }
+double reduced_input(const Reduced *k, size_t i, int applied) { return applied ? k->inputs[i].applied : k->inputs[i].value; }
+
+double reduced_time(const Reduced *k) { return k->time; }
+
+void reduced_state(const Reduced *k, double x[4]) { memcpy(x, k->x, sizeof k->x); }
+
+void reduced_set_state(Reduced *k, double time, const double x[4])
+{
+    k->time = time;
+    memcpy(k->x, x, sizeof k->x);
+    invalidate_outputs(k);
+}
+
+size_t reduced_force_count(const Reduced *k) { return k->n_forces; }
+
+int reduced_set_friction(Reduced *k, size_t index, double viscous, double coulomb)
+{
+    if (index >= k->n_forces || k->forces[index].kind != FORCE_FRICTION)
+        return 0;
+    k->forces[index].p[0] = viscous;
+    k->forces[index].p[1] = coulomb;
+    invalidate_outputs(k); /* the wrench depends on the forces */
+    return 1;
+}
+
+size_t reduced_range_count(const Reduced *k) { return k->n_ranges; }
+
+void reduced_range(const Reduced *k, size_t i, double *c0, double *s1, double *s2, double *low, double *high)
+{
+    const Range *r = &k->ranges[i];
+    *c0 = r->c0, *s1 = r->s1, *s2 = r->s2, *low = r->low, *high = r->high;
+}
+
+/* -- parsing the REDUCED blob --------------------------------------------------------- */
 
 /* A cursor over the blob; the first failure is kept and every later read yields 0, so that a
  * section reads straight through and is checked once. */
@@ -622,11 +677,11 @@ static void *allocate(Reader *r, size_t n, size_t size)
 {
     void *p = calloc(n ? n : 1, size);
     if (!p)
-        fail(r, "%s: out of memory (%g items, at [%zu])", "kernel", (double)n);
+        fail(r, "%s: out of memory (%g items, at [%zu])", "blob", (double)n);
     return p;
 }
 
-static void read_coords(Reader *r, Kernel *k)
+static void read_coords(Reader *r, Reduced *k)
 {
     k->n_coords = take_count(r, 4, "COORDS count");
     k->coords = allocate(r, k->n_coords, sizeof *k->coords);
@@ -639,12 +694,12 @@ static void read_coords(Reader *r, Kernel *k)
     }
 }
 
-static int take_row(Reader *r, const Kernel *k, int allow_none, const char *what)
+static int take_row(Reader *r, const Reduced *k, int allow_none, const char *what)
 {
     return (int)take_index(r, allow_none ? -1 : 0, (double)k->n_coords - 1, what);
 }
 
-static void read_forces(Reader *r, Kernel *k)
+static void read_forces(Reader *r, Reduced *k)
 {
     k->n_forces = take_count(r, 11, "FORCES count");
     k->forces = allocate(r, k->n_forces, sizeof *k->forces);
@@ -663,7 +718,7 @@ static void read_forces(Reader *r, Kernel *k)
 
 static unsigned take_vr(Reader *r, const char *what) { return (unsigned)take_index(r, 0, UINT_MAX, what); }
 
-static void read_inputs(Reader *r, Kernel *k)
+static void read_inputs(Reader *r, Reduced *k)
 {
     k->n_inputs = take_count(r, 7, "INPUTS count");
     k->inputs = allocate(r, k->n_inputs, sizeof *k->inputs);
@@ -679,7 +734,7 @@ static void read_inputs(Reader *r, Kernel *k)
     }
 }
 
-static void read_ranges(Reader *r, Kernel *k)
+static void read_ranges(Reader *r, Reduced *k)
 {
     k->n_ranges = take_count(r, 5, "RANGES count");
     k->ranges = allocate(r, k->n_ranges, sizeof *k->ranges);
@@ -687,7 +742,7 @@ static void read_ranges(Reader *r, Kernel *k)
         take_into(r, &k->ranges[i].c0, 5, "RANGES record"); /* c0 s1 s2 low high, contiguous doubles */
 }
 
-static void read_affine(Reader *r, Kernel *k)
+static void read_affine(Reader *r, Reduced *k)
 {
     k->n_affine = take_count(r, 4, "AFFINE count");
     k->affine = allocate(r, k->n_affine, sizeof *k->affine);
@@ -708,7 +763,7 @@ static void read_affine(Reader *r, Kernel *k)
     }
 }
 
-static void read_tree(Reader *r, Kernel *k)
+static void read_tree(Reader *r, Reduced *k)
 {
     k->n_elements = take_count(r, 28, "TREE count");
     k->elements = allocate(r, k->n_elements, sizeof *k->elements);
@@ -732,12 +787,12 @@ static void read_tree(Reader *r, Kernel *k)
     }
 }
 
-static int take_element(Reader *r, const Kernel *k, int allow_ground, const char *what)
+static int take_element(Reader *r, const Reduced *k, int allow_ground, const char *what)
 {
     return (int)take_index(r, allow_ground ? -1 : 0, (double)k->n_elements - 1, what);
 }
 
-static void read_positions(Reader *r, Kernel *k)
+static void read_positions(Reader *r, Reduced *k)
 {
     k->n_positions = take_count(r, 9, "POSITIONS count");
     k->positions = allocate(r, k->n_positions, sizeof *k->positions);
@@ -752,7 +807,7 @@ static void read_positions(Reader *r, Kernel *k)
 }
 
 /* the wrench section; its output vrs (-1: not an output) into `vrs` */
-static void read_wrench(Reader *r, Kernel *k, long vrs[6])
+static void read_wrench(Reader *r, Reduced *k, long vrs[6])
 {
     k->has_wrench = (int)take_index(r, 0, 1, "WRENCH present");
     for (int i = 0; i < 6; ++i)
@@ -777,7 +832,7 @@ static int compare_slots(const void *a, const void *b)
 }
 
 /* The sorted vr -> value table of every input and output; a vr given twice is refused. */
-static void index_slots(Reader *r, Kernel *k, const long wrench_vrs[6])
+static void index_slots(Reader *r, Reduced *k, const long wrench_vrs[6])
 {
     k->slots = allocate(r, k->n_inputs + k->n_affine + k->n_positions + 6, sizeof *k->slots);
     if (r->failed)
@@ -794,10 +849,10 @@ static void index_slots(Reader *r, Kernel *k, const long wrench_vrs[6])
     qsort(k->slots, k->n_slots, sizeof *k->slots, compare_slots);
     for (size_t i = 1; i < k->n_slots; ++i)
         if (k->slots[i].vr == k->slots[i - 1].vr)
-            fail(r, "%s: value reference %g is given twice (at [%zu])", "kernel", k->slots[i].vr);
+            fail(r, "%s: value reference %g is given twice (at [%zu])", "blob", k->slots[i].vr);
 }
 
-static void read_head(Reader *r, Kernel *k)
+static void read_head(Reader *r, Reduced *k)
 {
     double version = take(r, "version");
     if (!r->failed && version != 1.0)
@@ -813,7 +868,7 @@ static void read_head(Reader *r, Kernel *k)
     take_into(r, k->g, 3, "gravity vector");
 }
 
-Kernel *kernel_load(const void *blob, size_t size, char *why, size_t why_size)
+Reduced *reduced_load(const void *blob, size_t size, char *why, size_t why_size)
 {
     Reader r = {blob, size / sizeof(double), 0, why, why_size, 0};
     if (size % sizeof(double)) {
@@ -825,7 +880,7 @@ Kernel *kernel_load(const void *blob, size_t size, char *why, size_t why_size)
             snprintf(why, why_size, "value [%zu] is not finite", i);
             return NULL;
         }
-    Kernel *k = calloc(1, sizeof *k);
+    Reduced *k = calloc(1, sizeof *k);
     if (!k) {
         snprintf(why, why_size, "out of memory");
         return NULL;
@@ -844,9 +899,8 @@ Kernel *kernel_load(const void *blob, size_t size, char *why, size_t why_size)
         fail(&r, "%s: %g values after the last section (at [%zu])", "blob", (double)(r.n - r.at));
     index_slots(&r, k, wrench_vrs);
     k->q = allocate(&r, 3 * k->n_coords, sizeof *k->q);
-    k->sync = allocate(&r, 5 + 2 * k->n_inputs, sizeof *k->sync);
     if (r.failed) {
-        kernel_free(k);
+        reduced_free(k);
         return NULL;
     }
     k->qd = k->q + k->n_coords;
@@ -854,7 +908,7 @@ Kernel *kernel_load(const void *blob, size_t size, char *why, size_t why_size)
     return k;
 }
 
-void kernel_free(Kernel *k)
+void reduced_free(Reduced *k)
 {
     if (!k)
         return;
@@ -869,6 +923,5 @@ void kernel_free(Kernel *k)
     free(k->positions);
     free(k->slots);
     free(k->q);
-    free(k->sync);
     free(k);
 }

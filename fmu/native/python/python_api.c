@@ -53,6 +53,7 @@ static int find_all(void *library, char *why, size_t why_size)
     FIND(PySequence_Contains);
     FIND(PyErr_Occurred);
     FIND(PyErr_Fetch);
+    FIND(PyErr_Restore);
     FIND(PyErr_Clear);
     return 1;
 }

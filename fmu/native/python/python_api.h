@@ -44,6 +44,7 @@ typedef struct {
     int (*PySequence_Contains)(PyObject *, PyObject *);
     PyObject *(*PyErr_Occurred)(void);
     void (*PyErr_Fetch)(PyObject **, PyObject **, PyObject **);
+    void (*PyErr_Restore)(PyObject *, PyObject *, PyObject *);
     void (*PyErr_Clear)(void);
 } PythonApi;
 
