@@ -9,8 +9,8 @@ The Python API is this package's own namespace (defined in :mod:`armrobot.api`):
 :func:`inverse`, :func:`forward`, :func:`verify`, :func:`build_fmu` and the
 controller protocol :class:`Controller` (with :class:`PositionController`,
 :class:`Reference`), and co-simulation: :func:`build_controller_fmu`, :func:`system_of`,
-:class:`System`, :class:`ComponentSpec`, :func:`cosimulate`, :func:`write_ssp`,
-:func:`open_ssp` (from :mod:`armrobot.cosim`). SI units, angles in rad. Errors a user can cause raise
+:func:`system_with`, :class:`System`, :class:`ComponentSpec`, :func:`cosimulate`,
+:func:`cosimulate_ssp`, :func:`write_ssp`, :func:`open_ssp` (from :mod:`armrobot.cosim`). SI units, angles in rad. Errors a user can cause raise
 :class:`armrobot.errors.ArmrobotError` with a one-line message.
 """
 
@@ -22,7 +22,8 @@ __version__ = "0.1.0"
 # the runtime inside each FMU) stays free of Exudyn, SciPy and Dask.
 _API = ("model", "model_names", "Subject", "ModelDescription", "Plant", "audit", "DofAudit", "inverse", "forward",
         "verify", "Verification", "bundled_trials", "build_fmu", "Controller", "PositionController", "Reference",
-        "build_controller_fmu", "system_of", "System", "ComponentSpec", "cosimulate", "write_ssp", "open_ssp")
+        "build_controller_fmu", "system_of", "system_with", "System", "ComponentSpec", "cosimulate",
+        "cosimulate_ssp", "write_ssp", "open_ssp")
 __all__ = list(_API)
 
 

@@ -23,7 +23,9 @@ A typical session::
 Co-simulation: :func:`build_fmu` and :func:`build_controller_fmu` make FMUs,
 :func:`system_of` wires FMUs and Python controllers by variable name into a
 :class:`System`, :func:`cosimulate` steps it (fixed-step master over fmpy), and
-:func:`write_ssp` / :func:`open_ssp` keep it as an SSP file.
+:func:`write_ssp` / :func:`open_ssp` keep it as an SSP file (1.0 or 2.0);
+:func:`cosimulate_ssp` runs an SSP file into a CSV file as the run goes
+(docs/cosimulation.md lists the SSP and FMI features the master supports).
 
 The command line (``armrobot …``) is a thin layer over these functions.
 """
@@ -40,7 +42,7 @@ from armrobot.controllers import Controller, PositionController, Reference
 from armrobot.cosim.master import simulate as cosimulate
 from armrobot.cosim.ssp import open_ssp, write_ssp
 from armrobot.cosim.system import ComponentSpec, System
-from armrobot.cosim.wiring import system_of
+from armrobot.cosim.wiring import system_of, system_with
 from armrobot.data.conventions import ANGLE_KEYS, TORQUE_KEYS, angles_from_kinarm, angles_to_kinarm, torques_from_kinarm, torques_to_kinarm
 from armrobot.data.trial import Trial, checked_point, checked_series
 from armrobot.errors import TrialError
@@ -61,7 +63,8 @@ from armrobot.plant.system import Plant
 __all__ = ["model", "model_names", "Subject", "ModelDescription", "Plant", "audit", "DofAudit", "inverse", "forward",
            "verify", "Verification", "bundled_trials", "build_fmu", "Controller", "PositionController", "Reference",
            # co-simulation (armrobot.cosim): systems of FMUs and Python controllers wired by name, SSP files
-           "build_controller_fmu", "system_of", "System", "ComponentSpec", "cosimulate", "write_ssp", "open_ssp"]
+           "build_controller_fmu", "system_of", "system_with", "System", "ComponentSpec", "cosimulate", "cosimulate_ssp",
+           "write_ssp", "open_ssp"]
 
 Series = dict[str, np.ndarray]
 Start = tuple[dict[str, float], dict[str, float]]
@@ -224,3 +227,31 @@ def verify(paths: Iterable[str | Path] | None = None, model: str = "kinarm-exo",
     good, failed = evaluate_trials(files, model, as_condition, tuple(conditions), side, robot, plant, via_fmu, jobs,
                                    dask)
     return Verification(good, failed, summarise(good))
+
+
+def cosimulate_ssp(path: str | Path, out: str | Path, stop_time: float | None = None, step: float | None = None,
+                   ordering: str = "gauss-seidel", record: list[str] | None = None, retry_smaller: bool = False,
+                   strict: bool = False, allow_python: Sequence[str] = (), force: bool = False,
+                   progress: bool = False) -> tuple[int, float, float, int]:
+    """Co-simulate the SSP file `path` and write the recorded columns to the CSV file `out` as
+    the run goes (a block of rows at a time; the file appears, whole, when the run has ended;
+    an existing one needs `force`). A run whose CSV cannot fit on the disk is refused before
+    its first step. `allow_python`: modules whose Python components the file may use (none
+    otherwise: a file alone never runs code); `strict`: warnings (e.g. an unconnected input)
+    are errors. Returns the rows written, the first and last time (s) and the number of
+    recorded variables."""
+    from armrobot.cosim.recording import CsvRecording
+    from armrobot.errors import refuse_overwrite
+
+    out = Path(out)
+    refuse_overwrite(out, force)  # before the run: a refused file costs no simulation
+    names: list[str] = []
+
+    def recording(columns, kinds):
+        names.extend(columns)
+        return CsvRecording(out, columns, kinds, force)
+
+    with open_ssp(path, allow_python) as system:
+        rows, first, last = cosimulate(system, stop_time, step, ordering, record, retry_smaller, progress,
+                                       strict=strict, recording=recording)
+    return rows, first, last, len(names)

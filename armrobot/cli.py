@@ -477,61 +477,49 @@ def _pythons(args) -> list:
     return [(items[0], parse_parameters(items[1:], f"--python {items[0]}")) for items in (args.python or [])]
 
 
-def _checked_set(spec, item: str, variable: str, value: str) -> dict:
-    """{variable: value} of one --set item, checked against the component's modelDescription."""
-    from armrobot.cosim.components import load
-    from armrobot.cosim.system import FMU, parse_parameters
+def _cosim_warnings(command):
+    """Run `command()`, printing each co-simulation warning it gives as one ``armrobot: warning:`` line."""
+    import warnings
 
-    parsed = parse_parameters([f"{variable}={value}"], f"--set {item}")
-    if spec.kind == FMU:
-        component = load(spec)
+    from armrobot.cosim.system import CosimWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", CosimWarning)
         try:
-            component.checked_parameter(variable, parsed[variable])
-        except ArmrobotError as e:
-            raise ArmrobotError(f"--set {item}: component {spec.name}: {e}") from None
+            return command()
         finally:
-            component.close()
-    return parsed
+            for w in caught:
+                if issubclass(w.category, CosimWarning):
+                    print(f"armrobot: warning: {w.message}", file=sys.stderr)
+                else:
+                    warnings.showwarning(w.message, w.category, w.filename, w.lineno)
 
 
 def cmd_system(args) -> int:
-    from armrobot.cosim.ssp import write_ssp
-    from armrobot.cosim.system import with_fmu_experiment
-    from armrobot.cosim.wiring import system_of
+    from armrobot.api import system_with, write_ssp
 
     if not args.fmu and not args.python:
         raise ArmrobotError("system: give components with --fmu FILE and/or --python module:Class")
-    system = system_of(args.fmu or [], _pythons(args), args.out.stem, args.stop_time, args.step)
-    for item in args.set or []:  # component.variable=value: a parameter value in the system file
-        target, _, value = item.partition("=")
-        name, _, variable = target.partition(".")
-        if not value or not variable:
-            raise ArmrobotError(f"--set {item!r}: expected COMPONENT.VARIABLE=VALUE")
-        system.component(name).parameters.update(_checked_set(system.component(name), item, variable, value))
-    carried = with_fmu_experiment(system)  # what --stop-time / --step leave open, from the FMUs
-    write_ssp(system, args.out, args.force)
+    system, carried = system_with(args.fmu or [], _pythons(args), args.out.stem, args.stop_time, args.step,
+                                  args.set or [])
+    _cosim_warnings(lambda: write_ssp(system, args.out, args.force, version=args.ssp_version))
     experiment = ", ".join(f"{what} {getattr(system, key):g} s"
                            + (f" ({carried[key]}'s DefaultExperiment)" if key in carried else "")
                            for what, key in (("stop time", "stop_time"), ("step", "step_size"))
                            if getattr(system, key) is not None)
-    print(f"wrote {args.out}: {len(system.components)} component(s) ({', '.join(c.name for c in system.components)}), "
-          f"{len(system.connections)} connection(s); default experiment: {experiment or 'none'}")
+    print(f"wrote {args.out} (SSP {args.ssp_version}): {len(system.components)} component(s) "
+          f"({', '.join(c.name for c in system.components)}), {len(system.connections)} connection(s); "
+          f"default experiment: {experiment or 'none'}")
     return 0
 
 
 def cmd_cosim(args) -> int:
-    from armrobot.cosim.master import simulate
-    from armrobot.cosim.ssp import open_ssp
-    from armrobot.data import csvfile
-    from armrobot.errors import refuse_overwrite
+    from armrobot.api import cosimulate_ssp
 
-    refuse_overwrite(args.out, args.force)  # before the run: a refused file costs no simulation
-    with open_ssp(args.system) as system:
-        result = simulate(system, args.stop_time, args.step, args.ordering, args.record, args.retry_smaller,
-                          progress=True)
-    csvfile.write(args.out, result.columns(), args.force)
-    print(f"wrote {args.out}: {result.times.size} rows ({result.times[0]:g} to {result.times[-1]:g} s), "
-          f"{len(result.names)} recorded variable(s), {args.ordering}")
+    rows, first, last, recorded = _cosim_warnings(lambda: cosimulate_ssp(
+        args.system, args.out, args.stop_time, args.step, args.ordering, args.record, args.retry_smaller,
+        args.strict, args.allow_python or (), args.force, progress=True))
+    print(f"wrote {args.out}: {rows} rows ({first:g} to {last:g} s), {recorded} recorded variable(s), {args.ordering}")
     return 0
 
 
@@ -592,6 +580,8 @@ def _cosim_parsers(sub) -> None:
                    help="a parameter value, e.g. plant.robot.shoulder.phi_start=0.2")
     s.add_argument("--stop-time", type=float, help="default experiment: stop time (s)")
     s.add_argument("--step", type=float, help="default experiment: master step (s)")
+    s.add_argument("--ssp-version", choices=("1.0", "2.0"), default="1.0",
+                   help="SSP version of the file (default 1.0, read by the most tools)")
     _output(s, "the .ssp file")
     s.set_defaults(func=cmd_system)
 
@@ -602,6 +592,10 @@ def _cosim_parsers(sub) -> None:
     s.add_argument("--ordering", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
     s.add_argument("--record", nargs="+", metavar="NAME", help="<component>.<variable> to record (default: every output)")
     s.add_argument("--retry-smaller", action="store_true", help="roll back a refused step and retry it in halves")
+    s.add_argument("--strict", action="store_true", help="make every warning (e.g. an unconnected input) an error")
+    s.add_argument("--allow-python", action="append", metavar="MODULE",
+                   help="a module whose Python components the SSP may use (repeat for several); "
+                        "none otherwise: an SSP file alone never runs code")
     _output(s, "the CSV file")
     s.set_defaults(func=cmd_cosim)
 

@@ -5,7 +5,8 @@ Both expose the same small interface to the master: their ports (name, causality
 unit), which outputs depend directly on which inputs, `start`, `set`, `get`, `do_step`,
 state save / restore for a rollback, and `close`; for the step loop, `reader` and `writer`
 resolve a list of variables once and move their values through preallocated float64
-arrays (an FMU's Real variables in one call of the library's own getter / setter).
+arrays (an FMU's Float64 / Real variables in one call of the library's own getter / setter).
+Every other type is read and written with its own FMI function (see :mod:`.types`).
 """
 
 from __future__ import annotations
@@ -22,24 +23,31 @@ from armrobot.controllers import base as protocol
 from armrobot.errors import ArmrobotError
 from armrobot.names import did_you_mean
 
+from . import types
 from .system import FMU, ComponentSpec, CosimError
 
-REAL_TYPES = {"Real", "Float64", "Float32"}
 # String parameters of armrobot's own FMUs whose values are a fixed set (FMI has no choices for a String)
 ARMROBOT_CHOICES = {"side": ("right", "left")}
 FMI_WARNING = 1  # fmi2Warning = fmi3Warning; fmpy raises on any status above it
-CASTS = {"Real": float, "Integer": lambda x: int(round(x)), "Boolean": bool}
+# fmpy's getter / setter suffix of each FMI 2.0 type; FMI 3.0 has one per type (Enumerations are Int64)
+FMI2_ACCESSORS = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean",
+                  "String": "String"}
+FMI3_ACCESSORS = {**{k: k for k in (*types.FLOAT_BITS, *types.INTEGER_RANGES, "Boolean", "String", "Binary")},
+                  "Enumeration": "Int64"}
 
 
 @dataclass(frozen=True)
 class Port:
-    """A variable of a component: causality (input, output, parameter, …), type (Real, Integer,
-    Boolean, String) and unit ('' when not declared)."""
+    """A variable of a component: causality (input, output, parameter, …), its FMI type (Real,
+    Float64, Int8, …, see :mod:`.types`), unit ('' when not declared), start value (its text,
+    None when not declared) and, for an Enumeration, its items (name -> value)."""
 
     name: str
     causality: str
     type: str = "Real"
     unit: str = ""
+    start: str | None = None
+    items: tuple = ()
 
 
 class Component:
@@ -50,6 +58,7 @@ class Component:
     feedthrough: dict[str, tuple[str, ...]]  # output -> the inputs it depends on directly
     step_size: float | None = None
     can_rollback: bool = False
+    warnings: list[str] = []  # what the master reports before the first step
 
     def inputs(self) -> list[str]:
         """The names of the component's inputs."""
@@ -98,10 +107,23 @@ class FMUComponent(Component):
             raise CosimError(f"component {name}: {path} is not a valid FMU: {str(e).splitlines()[0]}") from None
         if self.md.coSimulation is None:
             raise CosimError(f"component {name}: {path} is not a co-simulation FMU")
-        self.name, self.path, self.parameters, self.step_size = name, path, dict(parameters or {}), step_size
+        self.name, self.path, self.step_size = name, path, step_size
         self.fmi3 = self.md.fmiVersion.startswith("3")
+        import fmpy
+
+        if fmpy.platform not in fmpy.supported_platforms(str(path)):
+            held = [p for p in fmpy.supported_platforms(str(path)) if p != "c-code"]
+            raise CosimError(f"component {name}: {path.name} has no binary for this platform ({fmpy.platform_tuple}); "
+                             f"it holds {'binaries for ' + ', '.join(held) if held else 'no binary'}")
         self.variables = {v.name: v for v in self.md.modelVariables}
-        self.ports = {v.name: Port(v.name, v.causality, _type(v.type), _unit(v)) for v in self.md.modelVariables}
+        self.ports = {v.name: Port(v.name, v.causality, v.type, _unit(v), v.start, _items(v))
+                      for v in self.md.modelVariables}
+        # SSP: a bound value that matches no variable is ignored; the master reports it
+        parameters = dict(parameters or {})
+        self.parameters = {k: v for k, v in parameters.items() if k in self.variables}
+        self.warnings = [f"component {name}: parameter binding {k} = {v!r} names no variable of {path.name}, "
+                         f"ignored{did_you_mean(k, self.variables)}" for k, v in parameters.items()
+                         if k not in self.variables]
         inputs = self.inputs()
         self.feedthrough = {}
         for u in self.md.outputs:
@@ -128,8 +150,12 @@ class FMUComponent(Component):
         self.close()
         self._unzipped = extract(str(self.path))
         cls = FMU3Slave if self.fmi3 else FMU2Slave
-        self.slave = cls(guid=self.md.guid, unzipDirectory=self._unzipped,
-                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        try:
+            self.slave = cls(guid=self.md.guid, unzipDirectory=self._unzipped,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        except Exception as e:  # a missing or unloadable library: fmpy names it by its extracted path
+            reason = str(e).replace(str(Path(self._unzipped)) + "/", "").strip().rstrip(".")
+            raise CosimError(f"component {self.name}: cannot load the binary of {self.path.name}: {reason}") from None
         self._call("instantiate", self._instantiate)
         if self.fmi3:
             self._call("enterInitializationMode", lambda: self.slave.enterInitializationMode(startTime=start_time))
@@ -173,10 +199,10 @@ class FMUComponent(Component):
         v = self.variables.get(name)
         if v is None:
             raise CosimError(f"component {self.name}: no variable {name!r} to set (parameter {name}={value!r})")
-        kind = _type(v.type)
-        convert = {"Real": float, "Integer": int, "Boolean": _flag}.get(kind, str)
-        setter = self._accessor(kind, "set") if kind in CASTS else self.slave.setString
-        self._call(f"setting parameter {name} = {value!r}", lambda: setter([v.valueReference], [convert(value)]))
+        port = self.ports[name]
+        typed = types.checked(port.type, value, f"component {self.name}: parameter {name}", dict(port.items))
+        setter = self._accessor(port.type, "set")
+        self._call(f"setting parameter {name} = {value!r}", lambda: setter([v.valueReference], [typed]))
 
     def checked_parameter(self, name: str, value):
         """`value` for parameter (or input start) `name` as its modelDescription allows it:
@@ -187,25 +213,21 @@ class FMUComponent(Component):
             raise CosimError(f"no variable {name!r} to set in {self.path.name}{did_you_mean(name, self.variables)}")
         if v.causality not in ("parameter", "input") or v.variability == "constant":
             raise CosimError(f"{name} is not a parameter (causality {v.causality}, variability {v.variability})")
-        kind = _type(v.type)
-        if kind == "String":
+        port = self.ports[name]
+        if types.canonical(port.type) == "String":
             choices = ARMROBOT_CHOICES.get(name) if (self.md.generationTool or "").startswith("armrobot") else None
             if choices and str(value) not in choices:
                 raise CosimError(f"{name}: {value!r} is not one of {', '.join(choices)}")
             return str(value)
-        if kind == "Boolean":
-            if not isinstance(value, bool) and value not in (0, 1):
-                raise CosimError(f"{name}: {value!r} is not a Boolean (true or false)")
-            return bool(value)
-        number = isinstance(value, (int, float)) and not isinstance(value, bool)
-        if not number or (kind == "Integer" and not isinstance(value, int)) or value != value:
-            raise CosimError(f"{name}: {value!r} is not {'an integer' if kind == 'Integer' else 'a number'}")
+        typed = types.checked(port.type, value, name, dict(port.items))
+        if isinstance(typed, (bool, str, bytes)):
+            return typed
         limits = [_limit(v, "min"), _limit(v, "max")]
-        if limits[0] is not None and value < float(limits[0]):
+        if limits[0] is not None and typed < type(typed)(limits[0]):
             raise CosimError(f"{name}: {value!r} is below its minimum {limits[0]} (range [{limits[0]}, {limits[1]}])")
-        if limits[1] is not None and value > float(limits[1]):
+        if limits[1] is not None and typed > type(typed)(limits[1]):
             raise CosimError(f"{name}: {value!r} is above its maximum {limits[1]} (range [{limits[0]}, {limits[1]}])")
-        return value
+        return typed
 
     def close(self) -> None:
         """Terminate and free the instance, remove the extracted files."""
@@ -226,11 +248,10 @@ class FMUComponent(Component):
 
     # -- values and steps -----------------------------------------------------------
     def _accessor(self, kind: str, verb: str):
-        """fmpy's getter or setter of a port type (Real, Integer, Boolean) in this FMI version."""
-        suffix = {"Real": "Float64" if self.fmi3 else "Real", "Integer": "Int32" if self.fmi3 else "Integer",
-                  "Boolean": "Boolean"}.get(kind)
+        """fmpy's getter or setter (`verb` get / set) of FMI type `kind`: each type its own function."""
+        suffix = (FMI3_ACCESSORS if self.fmi3 else FMI2_ACCESSORS).get(kind)
         if suffix is None:
-            raise CosimError(f"component {self.name}: {kind} variables cannot be passed between components")
+            raise CosimError(f"component {self.name}: {kind} variables are not supported")
         return getattr(self.slave, verb + suffix)
 
     def _plan(self, names) -> list:
@@ -244,12 +265,12 @@ class FMUComponent(Component):
             self._plans[key] = plan
         return plan
 
-    def set(self, values: dict[str, float]) -> None:
-        """Set inputs by name (Real, Integer or Boolean, from numbers)."""
+    def set(self, values: dict) -> None:
+        """Set inputs by name, each with its type's FMI function (floats, ints, bool, str, bytes)."""
         names = list(values)
         numbers = list(values.values())
         for kind, refs, positions in self._plan(names):
-            cast = CASTS[kind]
+            cast = types.transfer(kind)
             try:
                 self._accessor(kind, "set")(refs, [cast(numbers[k]) for k in positions])
             except CosimError:
@@ -257,8 +278,9 @@ class FMUComponent(Component):
             except Exception as e:
                 raise self._refusal(f"setting {', '.join(names)}", e) from None
 
-    def get(self, names: list[str]) -> list[float]:
-        """Values by name, as floats."""
+    def get(self, names: list[str]) -> list:
+        """Values by name, each read with its type's FMI function: floats, ints (integers and
+        Enumerations), bool, str, bytes."""
         out = [0.0] * len(names)
         for kind, refs, positions in self._plan(names):
             try:
@@ -267,8 +289,9 @@ class FMUComponent(Component):
                 raise
             except Exception as e:
                 raise self._refusal(f"getting {', '.join(names)}", e) from None
+            convert = _PYTHON_VALUES.get(types.canonical(kind), float)
             for k, x in zip(positions, values):
-                out[k] = float(x)
+                out[k] = convert(x)
         return out
 
     def do_step(self, t: float, h: float) -> None:
@@ -308,14 +331,14 @@ class FMUComponent(Component):
         return transfer
 
     def reader(self, names: list[str], into) -> Callable[[], None]:
-        """See :meth:`Component.reader`; Real variables in one call into `into`."""
-        if not names or any(self.ports[v].type != "Real" for v in names):
+        """See :meth:`Component.reader`; Float64 (FMI 2.0: Real) variables in one call into `into`."""
+        if not names or any(types.canonical(self.ports[v].type) != "Float64" for v in names):
             return super().reader(names, into)
         return self._raw_transfer("Get", names, into)
 
     def writer(self, names: list[str], values) -> Callable[[], None]:
-        """See :meth:`Component.writer`; Real variables in one call from `values`."""
-        if not names or any(self.ports[v].type != "Real" for v in names):
+        """See :meth:`Component.writer`; Float64 (FMI 2.0: Real) variables in one call from `values`."""
+        if not names or any(types.canonical(self.ports[v].type) != "Float64" for v in names):
             return super().writer(names, values)
         return self._raw_transfer("Set", names, values)
 
@@ -403,7 +426,7 @@ class PythonComponent(Component):
                                  "(see armrobot.controllers.Controller)")
         self.step_size = step_size if step_size is not None else protocol.step_size(self.controller)
         units = protocol.units(self.controller)
-        self.ports = {n: Port(n, "input", "Real", units[n]) for n in self.controller.inputs}
+        self.ports = {n: Port(n, "input", "Real", units[n], "0.0") for n in self.controller.inputs}
         self.ports.update({n: Port(n, "output", "Real", units[n]) for n in self.controller.outputs})
         direct = getattr(self.controller, "feedthrough", True)
         self.feedthrough = {o: tuple(self.controller.inputs) if direct else () for o in self.controller.outputs}
@@ -421,8 +444,8 @@ class PythonComponent(Component):
         self._outputs = None
 
     def set(self, values: dict[str, float]) -> None:
-        """Hold input values by name until the next sample."""
-        self.values.update(values)
+        """Hold input values by name (as floats: a controller's inputs are Real) until the next sample."""
+        self.values.update({k: float(v) for k, v in values.items()})
 
     def get(self, names: list[str]) -> list[float]:
         """Outputs (or held inputs) by name; the first read after a step is the controller's sample."""
@@ -490,9 +513,16 @@ def _by_type(ports: dict[str, Port], names) -> dict[str, list[str]]:
     return groups
 
 
-def _flag(value) -> bool:
-    """A Boolean parameter from a bool, or from text / a number ("1" and "true" are true)."""
-    return value if isinstance(value, bool) else str(value).lower() in ("1", "true")
+# what fmpy's getters give, as the master passes it on: FMI 2.0 Booleans are ints, Strings bytes
+_PYTHON_VALUES = {**{k: int for k in types.INTEGER_RANGES}, "Enumeration": int, "Boolean": bool,
+                  "String": lambda x: x.decode("utf-8", "replace") if isinstance(x, bytes) else x,
+                  "Binary": lambda x: b"" if x is None else bytes(x)}
+
+
+def _items(v) -> tuple:
+    """An Enumeration variable's items as (name, value) pairs (empty for other types)."""
+    declared = getattr(v, "declaredType", None)
+    return tuple((i.name, int(i.value)) for i in getattr(declared, "items", None) or ()) if v.type == "Enumeration" else ()
 
 
 def _limit(v, which: str):
@@ -500,14 +530,6 @@ def _limit(v, which: str):
     own = getattr(v, which, None)
     declared = getattr(v, "declaredType", None)
     return own if own is not None else getattr(declared, which, None) if declared is not None else None
-
-
-def _type(kind: str) -> str:
-    if kind in REAL_TYPES:
-        return "Real"
-    if kind.startswith(("Int", "UInt")) or kind in ("Integer", "Enumeration"):
-        return "Integer"
-    return kind
 
 
 def _unit(v) -> str:

@@ -13,6 +13,11 @@ class CosimError(ArmrobotError):
     """A system that cannot run, or a run that stopped; the message names component, variable and time."""
 
 
+class CosimWarning(UserWarning):
+    """Something a system runs with but a user should know, e.g. an unconnected input or a
+    parameter binding that names no variable (``strict`` makes it an error)."""
+
+
 @dataclass
 class ComponentSpec:
     """One component: an FMU file (`source` a path) or a Python controller (`source`

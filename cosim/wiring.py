@@ -9,8 +9,9 @@ from .system import FMU, PYTHON, ComponentSpec, Connection, CosimError, System
 
 
 def wire_by_name(specs: list[ComponentSpec]) -> list[Connection]:
-    """Connections from each output to the inputs of the same name in other components;
-    an input with no such output, or with several, is an error naming it."""
+    """Connections from each output to the inputs of the same name in other components; an
+    input with several such outputs is an error naming it, one with none stays unconnected
+    (it keeps its start value; the master warns of it)."""
     components = {}
     try:
         for s in specs:
@@ -24,7 +25,7 @@ def wire_by_name(specs: list[ComponentSpec]) -> list[Connection]:
             for i in comp.inputs():
                 sources = [p for p in producers.get(i, []) if p != name]
                 if not sources:
-                    raise CosimError(f"input {name}.{i}: no other component has an output {i!r}")
+                    continue
                 if len(sources) > 1:
                     raise CosimError(f"input {name}.{i}: several components have an output {i!r} "
                                      f"({', '.join(sources)})")
@@ -47,3 +48,32 @@ def system_of(fmus: list[str | Path], pythons: list[tuple[str, dict]] | None = N
     if twice:
         raise CosimError(f"two components would be called {twice[0]!r}; rename one of the files")
     return System(name, specs, wire_by_name(specs), 0.0, stop_time, step_size)
+
+
+def system_with(fmus: list[str | Path], pythons: list[tuple[str, dict]] | None = None, name: str = "system",
+                stop_time: float | None = None, step_size: float | None = None,
+                values: list[str] = ()) -> tuple[System, dict[str, str]]:
+    """:func:`system_of`, then `values` (``COMPONENT.VARIABLE=VALUE`` items, each checked against
+    the component's modelDescription) as parameter values, and the stop time and master step it
+    leaves open from the FMUs' DefaultExperiment. Returns the system and
+    :func:`.system.with_fmu_experiment`'s record of what it filled."""
+    from .system import parse_parameters, with_fmu_experiment
+
+    system = system_of(fmus, pythons, name, stop_time, step_size)
+    for item in values:
+        target, _, value = item.partition("=")
+        component, _, variable = target.partition(".")
+        if not value or not variable:
+            raise CosimError(f"--set {item!r}: expected COMPONENT.VARIABLE=VALUE")
+        spec = system.component(component)
+        parsed = parse_parameters([f"{variable}={value}"], f"--set {item}")
+        if spec.kind == FMU:
+            loaded = load(spec)
+            try:
+                loaded.checked_parameter(variable, parsed[variable])
+            except CosimError as e:
+                raise CosimError(f"--set {item}: component {spec.name}: {e}") from None
+            finally:
+                loaded.close()
+        spec.parameters.update(parsed)
+    return system, with_fmu_experiment(system)

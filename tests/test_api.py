@@ -136,5 +136,5 @@ def test_a_co_simulation_through_the_namespace(tmp_path):
     phi = result.column("plant.robot.motor1.phi")
     assert len(phi) == 11 and np.all(np.abs(phi - phi[0]) < 1e-6)  # no torque: the linkage stays put
     ssp = armrobot.write_ssp(system, tmp_path / "relaxed.ssp")
-    with armrobot.open_ssp(ssp) as again:
+    with armrobot.open_ssp(ssp, allow_python=["armrobot.controllers"]) as again:
         assert [c.name for c in again.components] == ["plant", "passive"]

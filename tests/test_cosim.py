@@ -102,11 +102,11 @@ def test_write_read_write_is_identical(fmus, tmp_path):
                                            {"outputs": "robot.motor1.tau"}, step_size=0.004))
     system.components[0].parameters = {"robot.shoulder.phi_start": 0.1, "robot.friction.enabled": True}
     first = write_ssp(system, tmp_path / "a.ssp")
-    with open_ssp(first) as again:
+    with open_ssp(first, allow_python=["armrobot.controllers.torques"]) as again:
         assert again.components[-1].step_size == 0.004 and again.step_size == 0.001 and again.stop_time == 0.5
         assert again.components[-1].parameters == {"outputs": "robot.motor1.tau"}
         assert again.components[0].parameters == {"robot.shoulder.phi_start": 0.1, "robot.friction.enabled": True}
-        second = write_ssp(again, tmp_path / "b.ssp")
+        second = write_ssp(again, tmp_path / "b.ssp")  # the FMUs now come from the extracted copies
     assert first.read_bytes() == second.read_bytes()
     with zipfile.ZipFile(first) as z:  # units as the FMUs define them
         assert '<ssc:Unit name="N.m">\n      <ssc:BaseUnit kg="1" m="2" s="-2" />' in z.read("SystemStructure.ssd").decode()
@@ -138,7 +138,6 @@ def two(a: Unit, b: Unit, connections) -> System:
 
 
 @pytest.mark.parametrize("case, message", [
-    ("unconnected", "input b.y.in is not connected"),
     ("no variable", "component b has no variable 'y.other'"),
     ("causality", "a.x.in is input, not output"),
     ("units", "units differ, 'rad' output to 'deg' input"),
@@ -149,9 +148,7 @@ def two(a: Unit, b: Unit, connections) -> System:
 def test_every_bad_system_is_refused_before_the_first_step(case, message):
     a, b = Unit(["x.in"], ["x.out"]), Unit(["y.in"], ["y.out"])
     connections = [(("b", "y.out"), ("a", "x.in")), (("a", "x.out"), ("b", "y.in"))]
-    if case == "unconnected":
-        connections = connections[:1]
-    elif case == "no variable":
+    if case == "no variable":
         connections[1] = (("a", "x.out"), ("b", "y.other"))
     elif case == "causality":
         connections[1] = (("a", "x.in"), ("b", "y.in"))
@@ -167,16 +164,6 @@ def test_every_bad_system_is_refused_before_the_first_step(case, message):
     with pytest.raises(CosimError, match=message.replace("(", r"\(").replace(")", r"\)")):
         simulate(two(a, b, connections), 0.01, 0.001)
     assert calls == []  # nothing ran
-
-
-def test_a_type_mismatch_is_refused(tmp_path):
-    damper = foreign_fmu(tmp_path)
-    system = System("s", [ComponentSpec("d", str(damper)), ComponentSpec("u", Unit(["n"], ["robot.motor1.w",
-                                                                                     "robot.motor2.w"]), PYTHON)],
-                    [Connection(("d", "steps"), ("u", "n")), Connection(("u", "robot.motor1.w"), ("d", "robot.motor1.w")),
-                     Connection(("u", "robot.motor2.w"), ("d", "robot.motor2.w"))])
-    with pytest.raises(CosimError, match="type mismatch, Integer output to Real input"):
-        simulate(system, 0.01, 0.001)
 
 
 def test_a_nan_from_a_controller_stops_the_run_naming_it_and_the_time():
