@@ -29,6 +29,7 @@ from .system import FMU, ComponentSpec, CosimError
 # String parameters of armrobot's own FMUs whose values are a fixed set (FMI has no choices for a String)
 ARMROBOT_CHOICES = {"side": ("right", "left")}
 FMI_WARNING = 1  # fmi2Warning = fmi3Warning; fmpy raises on any status above it
+FMI2_DISCARD = 2
 # fmpy's getter / setter suffix of each FMI 2.0 type; FMI 3.0 has one per type (Enumerations are Int64)
 FMI2_ACCESSORS = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean",
                   "String": "String"}
@@ -295,8 +296,16 @@ class FMUComponent(Component):
         return out
 
     def do_step(self, t: float, h: float) -> None:
-        """One communication step; a refusal raises StepRefused with the FMU's last message."""
-        if self._do_step(t, h) > FMI_WARNING:
+        """One communication step; a refusal raises StepRefused with the FMU's last message; an
+        FMU that completed the step and asks to end the simulation (FMI 3.0 terminateSimulation,
+        FMI 2.0 fmi2Discard with fmi2Terminated) raises Terminated."""
+        status = self._do_step(t, h)
+        ended = (status == FMI2_DISCARD and self._terminated(t + h)) if not self.fmi3 else \
+            (status <= FMI_WARNING and self._terminate.value)
+        if ended:
+            raise Terminated(f"component {self.name} ended the simulation at t = {t + h:.9g} s"
+                             f"{self._logged()}")
+        if status > FMI_WARNING:
             raise StepRefused(f"component {self.name} refused doStep at t = {t:.9g} s (step {h:g} s)"
                               f"{self._logged()}")
 
@@ -308,10 +317,22 @@ class FMUComponent(Component):
     def _raw_do_step(self) -> Callable[[float, float], int]:
         """The library's doStep as t, h -> status (noSetFMUStatePriorToCurrentPoint true, as fmpy's)."""
         function, instance = getattr(self.slave.dll, "fmi3DoStep" if self.fmi3 else "fmi2DoStep"), self.slave.component
+        self._terminate = c_bool()  # FMI 3.0's terminateSimulation of the last step (FMI 2.0: always false)
         if not self.fmi3:
             return lambda t, h: function(instance, t, h, 1)
-        flags = (byref(c_bool()), byref(c_bool()), byref(c_bool()), byref(c_double()))  # ignored, as before
+        self._terminate = c_bool()
+        flags = (byref(c_bool()), byref(self._terminate), byref(c_bool()), byref(c_double()))
         return lambda t, h: function(instance, t, h, True, *flags)
+
+    def _terminated(self, t_end: float) -> bool:
+        """FMI 2.0, after fmi2Discard: whether the FMU completed the step to `t_end` and asks to terminate."""
+        from ctypes import c_int
+
+        flag, last = c_int(), c_double()
+        dll, instance = self.slave.dll, self.slave.component
+        if dll.fmi2GetBooleanStatus(instance, 3, byref(flag)) > FMI_WARNING or not flag.value:  # 3: fmi2Terminated
+            return False
+        return dll.fmi2GetRealStatus(instance, 2, byref(last)) <= FMI_WARNING and last.value >= t_end - 1e-9 * abs(t_end)
 
     def _raw_transfer(self, verb: str, names: list[str], values) -> Callable[[], None]:
         """One call of the library's Get / Set (`verb`) Real (FMI 3.0: Float64) of `names` to or
@@ -411,6 +432,10 @@ def fmi2_callbacks(messages: list[str]):
 
 class StepRefused(CosimError):
     """A component refused a communication step."""
+
+
+class Terminated(CosimError):
+    """A component completed its step and asked to end the simulation there."""
 
 
 class PythonComponent(Component):

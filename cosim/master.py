@@ -39,7 +39,7 @@ import numpy as np
 
 from . import types
 from .checks import check
-from .components import Component, StepRefused, load
+from .components import Component, StepRefused, Terminated, load
 from .recording import BLOCK, MemoryRecording, Recording, Result, check_room
 from .system import Connection, CosimError, CosimWarning, System
 
@@ -192,13 +192,17 @@ class Run:
             for first in range(0, n, BLOCK):
                 ks = range(first, min(n, first + BLOCK))
                 rows = [] if objects else None
-                _steps(lanes, ks, t0, step, ordering == "jacobi", row, history, objects, rows)
-                times = t0 + step * np.arange(ks.start + 1, ks.stop + 1)
-                if ks.stop == n:
+                done, ending = _steps(lanes, ks, t0, step, ordering == "jacobi", row, history, objects, rows)
+                times = t0 + step * np.arange(ks.start + 1, ks.start + done + 1)
+                if ks.start + done == n:
                     times[-1] = stop_time
-                _record(sink, picks, times, history[:len(ks)], rows or [])
+                _record(sink, picks, times, history[:done], rows or [])
                 if steps is not None:
-                    steps.update(len(ks))
+                    steps.update(done)
+                if ending is not None and ks.start + done < n:
+                    warnings.warn(f"system {self.system.name}: {ending}; the run ends there", CosimWarning, stacklevel=4)
+                if ending is not None:
+                    break
         finally:
             if steps is not None:
                 steps.close()
@@ -314,19 +318,24 @@ def _object_push(lane: _Lane, destination: Component, connections: list[Connecti
 
 
 def _steps(lanes: list[_Lane], steps: range, t0: float, step: float, jacobi: bool, row: np.ndarray,
-           history: np.ndarray, objects: Callable[[], tuple] | None = None, rows: list | None = None) -> None:
+           history: np.ndarray, objects: Callable[[], tuple] | None = None,
+           rows: list | None = None) -> tuple[int, Terminated | None]:
     """The master's steps k of `steps` (master step `step`, s, from `t0`): every lane due steps
     from its last time over its own h, then its values are read into the bus and pushed on, at
     once (Gauss-Seidel) or after every due lane has stepped and been read (Jacobi); the bus
     (`row`, a view of it) after step k is copied into ``history[k - steps.start]`` (and the
-    values of other types, ``objects()``, appended to `rows`)."""
+    values of other types, ``objects()``, appended to `rows`). Returns the steps done and, when
+    a component ended the simulation (that step still completed), its Terminated."""
     single_rate = all(lane.every == 1 for lane in lanes)
-    first = steps.start
+    first, ending = steps.start, None
     for k in steps:
         t_next = t0 + (k + 1) * step
         due = lanes if single_rate else [lane for lane in lanes if (k + 1) % lane.every == 0]
         for lane in due:
-            lane.step(lane.last, lane.h)
+            try:
+                lane.step(lane.last, lane.h)
+            except Terminated as e:  # the other components still end this step, then the run ends
+                ending = e
             lane.last = t_next
             if not jacobi:
                 lane.take(t_next)
@@ -341,6 +350,9 @@ def _steps(lanes: list[_Lane], steps: range, t0: float, step: float, jacobi: boo
         history[k - first] = row
         if objects is not None:
             rows.append(objects())
+        if ending is not None:
+            return k + 1 - first, ending
+    return len(steps), None
 
 
 def _gather(source, positions: list[int], inputs, write: Callable[[], None]) -> Callable[[], None]:

@@ -198,7 +198,8 @@ def write_ssp(system: System, out: str | Path, force: bool = False, folder: Path
             components[spec.name] = load(spec, folder)
         from .checks import check
 
-        _, notes = check(components, system.connections)  # a system file that cannot run is refused
+        bound = {(s.name, p) for s in system.components for p in s.parameters}
+        _, notes = check(components, system.connections, bound)  # a system file that cannot run is refused
         for note in notes:
             warnings.warn(f"system {system.name}: {note}", CosimWarning, stacklevel=2)
         for spec in system.components:  # values checked against the FMU's modelDescription
