@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import importlib
+import os
 import shutil
 from ctypes import byref, c_bool, c_double, c_uint, c_void_p
 from dataclasses import dataclass
@@ -151,10 +152,12 @@ class FMUComponent(Component):
         self.close()
         self._unzipped = extract(str(self.path))
         cls = FMU3Slave if self.fmi3 else FMU2Slave
+        cwd = os.getcwd()
         try:
             self.slave = cls(guid=self.md.guid, unzipDirectory=self._unzipped,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
         except Exception as e:  # a missing or unloadable library: fmpy names it by its extracted path
+            os.chdir(cwd)  # fmpy changes into the library's folder and does not come back when loading fails
             reason = str(e).replace(str(Path(self._unzipped)) + "/", "").strip().rstrip(".")
             raise CosimError(f"component {self.name}: cannot load the binary of {self.path.name}: {reason}") from None
         self._call("instantiate", self._instantiate)

@@ -103,6 +103,7 @@ class CsvRecording(Recording):
         text = [[types.text(x) for x in c] for c in columns]
         with writing(self.path):
             self._writer.writerows(zip([repr(float(t)) for t in times], *text))
+            self._file.flush()  # on the disk as the run goes, not in a buffer
         self.rows += len(times)
         self.first = float(times[0]) if self.first is None else self.first
         self.last = float(times[-1])
