@@ -72,7 +72,8 @@ class MemoryRecording(Recording):
         self.blocks: list[tuple[np.ndarray, list]] = []
 
     def add(self, times, columns) -> None:
-        self.blocks.append((np.array(times), [np.asarray(c, dtype=d) for c, d in zip(columns, self.dtypes)]))
+        # copies: a block's float columns are views of the run's block buffer, which the next block overwrites
+        self.blocks.append((np.array(times), [np.array(c, dtype=d) for c, d in zip(columns, self.dtypes)]))
 
     def finish(self) -> Result:
         times = np.concatenate([t for t, _ in self.blocks])

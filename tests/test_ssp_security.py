@@ -171,3 +171,18 @@ def test_cosim_writes_the_csv_as_the_run_goes_a_block_at_a_time(tmp_path, monkey
     assert sizes[0] > 0 and all(b > a for a, b in zip(sizes, sizes[1:])) and sizes[-1] == out.stat().st_size
     table = np.genfromtxt(out, delimiter=",", names=True)
     assert table.size == 301 and table["time"][-1] == 3.0
+
+
+@needs_reference_fmus
+def test_a_run_longer_than_one_block_keeps_every_row_in_memory_too(monkeypatch):
+    """The in-memory Result of a run of many blocks equals the reference result row for row."""
+    from armrobot.cosim.master import simulate
+    from armrobot.cosim.system import ComponentSpec, System
+
+    from .test_interop_reference_fmus import reference
+
+    monkeypatch.setattr("armrobot.cosim.master.BLOCK", 64)  # 2000 steps: 32 blocks
+    table = reference("VanDerPol")
+    result = simulate(System("v", [ComponentSpec("m", str(reference_fmu(3, "VanDerPol")))], []), 20.0, 0.01)
+    assert np.array_equal(result.times, table["time"])
+    assert np.array_equal(result.column("m.x0"), table["x0"]) and np.array_equal(result.column("m.x1"), table["x1"])
