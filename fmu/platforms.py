@@ -15,6 +15,7 @@ armrobot's Python does; Windows and macOS libms may differ in the last bit.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import platform
@@ -107,9 +108,10 @@ def _compiler(p: Platform) -> list[str]:
     return [sys.executable, "-m", "ziglang", "cc", "-target", p.zig]
 
 
-def _identity(command: list[str]) -> str:
+@functools.lru_cache(maxsize=None)
+def _identity(command: tuple[str, ...]) -> str:
     """The compiler's version text (part of the cache key)."""
-    probe = command[:4] + ["--version"] if "ziglang" in command else command + ["--version"]
+    probe = [*command[:4], "--version"] if "ziglang" in command else [*command, "--version"]
     done = subprocess.run(probe, capture_output=True, text=True)
     return done.stdout + done.stderr
 
@@ -123,8 +125,8 @@ def compile_library(p: Platform, sources: list[Path], includes: list[Path], name
     link = ["-shared"] + (["-fPIC", "-Wl,--no-undefined"] + [f"-l{x}" for x in libraries] if p.suffix == ".so"
                           else [])
     flags = FLAGS + [f"-I{i}" for i in includes]
-    key = hashlib.sha256()
-    for part in (p.name, " ".join(command[:1] + command[2:]), _identity(command), " ".join(flags + link)):
+    key = hashlib.sha256()  # of what the binary is made of: not of where the files lie
+    for part in (p.name, " ".join(command[:1] + command[2:]), _identity(tuple(command)), " ".join(FLAGS + link)):
         key.update(part.encode() + b"\0")
     for s in sources:
         key.update(s.name.encode() + b"\0" + s.read_bytes() + b"\0")

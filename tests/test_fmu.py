@@ -282,7 +282,7 @@ def test_assembly_failure_gives_an_error_status_naming_the_coordinate(fmus, capf
         # 143° at the elbow is beyond the arm's 130°: the coupled chain cannot assemble
         assert _refused(lambda: Instance(fmus[fmi, "active"], parameters={"robot.elbow.phi_start": 2.5})) == 3
         out = capfd.readouterr().out
-        assert "cannot assemble" in out and "'arm.elbow_flexion' = 143.2 deg outside its range [0, 130]" in out
+        assert "the start angles put coordinate 'arm.elbow_flexion' at 143.2 deg, outside its range [0, 130]" in out
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
@@ -309,26 +309,53 @@ def test_unknown_and_out_of_range_parameters_give_error_statuses(fmus, capfd, fm
     g.fmu.freeInstance()
 
 
-def test_a_wrong_token_and_a_python_without_exudyn_are_refused_at_instantiation(fmus, tmp_path):
-    md = read_model_description(fmus[2, "none"])
+@pytest.fixture(scope="module")
+def python_hosted(tmp_path_factory):
+    """The same FMUs hosted by armrobot's Python (the reference of the standalone C ones)."""
+    folder = tmp_path_factory.mktemp("hosted")
+    return {(fmi, arm): build_fmu("kinarm-exo-4link", folder / f"hosted_fmi{fmi}_{arm}.fmu", arm=arm, fmi=fmi,
+                                  platforms="host", runtime="python")
+            for fmi in (2, 3) for arm in ("none", "active")}
+
+
+def _instantiate_in_a_python(tmp_path, fmu: Path, case: str, guid: str) -> str:
+    """What instantiating `fmu` in a fresh Python prints; case 'blocked' first makes exudyn and scipy
+    unimportable (as if not installed; fmpy itself needs numpy)."""
+    md = read_model_description(fmu)
     script = tmp_path / "run.py"
     script.write_text(f"""
 import sys
-if sys.argv[1] == "no-exudyn":
-    sys.modules["exudyn"] = None  # as if exudyn were not installed
+if sys.argv[1] == "blocked":
+    for name in ("exudyn", "scipy"):
+        sys.modules[name] = None  # as if not installed
 from fmpy.fmi2 import FMU2Slave
 from fmpy import extract
-fmu = FMU2Slave(guid=sys.argv[2], unzipDirectory=extract({str(fmus[2, "none"])!r}), modelIdentifier={md.coSimulation.modelIdentifier!r})
+fmu = FMU2Slave(guid=sys.argv[2], unzipDirectory=extract({str(fmu)!r}), modelIdentifier={md.coSimulation.modelIdentifier!r})
 try:
     fmu.instantiate()
+    print("instantiated")
 except Exception as e:
     print("refused:", e)
 """)
-    for case, guid, message in [("no-exudyn", md.guid, "lacks exudyn; install armrobot's runtime dependencies"),
-                                ("token", "{00000000-0000-0000-0000-000000000000}", "is not this FMU's")]:
-        run = subprocess.run([sys.executable, str(script), case, guid], capture_output=True, text=True, timeout=300)
-        assert run.returncode == 0 and "refused:" in run.stdout, run.stdout + run.stderr
-        assert "cannot instantiate" in run.stdout and message in run.stdout, run.stdout
+    run = subprocess.run([sys.executable, str(script), case, guid], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stdout + run.stderr
+    return run.stdout
+
+
+def test_the_standalone_fmu_needs_no_python_package_and_refuses_a_wrong_token(fmus, tmp_path):
+    md = read_model_description(fmus[2, "none"])
+    assert "instantiated" in _instantiate_in_a_python(tmp_path, fmus[2, "none"], "blocked", md.guid)
+    out = _instantiate_in_a_python(tmp_path, fmus[2, "none"], "token", "{00000000-0000-0000-0000-000000000000}")
+    assert "refused:" in out and "cannot instantiate: instantiation token" in out and "is not this FMU's" in out, out
+
+
+def test_the_python_hosted_fmu_refuses_a_python_without_exudyn_and_a_wrong_token(python_hosted, tmp_path):
+    fmu = python_hosted[2, "none"]
+    md = read_model_description(fmu)
+    for case, guid, message in [("blocked", md.guid, "lacks scipy, exudyn; install armrobot's runtime "
+                                 "dependencies"), ("token", "{00000000-0000-0000-0000-000000000000}", "is not this FMU's")]:
+        out = _instantiate_in_a_python(tmp_path, fmu, case, guid)
+        assert "refused:" in out and "cannot instantiate" in out and message in out, out
 
 
 def test_states_left_unfreed_do_not_harm_the_importer(fmus):
@@ -433,24 +460,30 @@ def test_friction_coefficients_are_tunable_between_steps(fmus, fmi):
     same.close(), tuned.close()
 
 
-def test_outputs_carry_the_in_process_controller_variables_by_name_and_value(fmus):
+def test_outputs_carry_the_in_process_controller_variables_by_name_and_value(fmus, python_hosted):
+    """The standalone FMU's outputs (C) against the in-process controller variables (Python) at the state
+    the Python-hosted FMU reached with the same inputs."""
     import json
 
     from armrobot.models import from_dict
     from armrobot.plant.control import variables
 
-    f = Instance(fmus[2, "active"])
-    f.set("arm.elv_angle.tau", 0.4)
-    f.set("arm.elbow_flexion.tau", -0.2)
-    f.run(steps=3)
-    outputs = [v.name for v in f.md.modelVariables if v.causality == "output"]
-    blob = bytes(f.fmu.serializeFMUstate(f.fmu.getFMUstate()))
+    runs = []
+    for fmu in (fmus[2, "active"], python_hosted[2, "active"]):
+        f = Instance(fmu)
+        f.set("arm.elv_angle.tau", 0.4)
+        f.set("arm.elbow_flexion.tau", -0.2)
+        f.run(steps=3)
+        runs.append(f)
+    c, hosted = runs
+    outputs = [v.name for v in c.md.modelVariables if v.causality == "output"]
+    blob = bytes(hosted.fmu.serializeFMUstate(hosted.fmu.getFMUstate()))
     state = json.loads(blob[blob.index(b"{"):blob.rindex(b"}") + 1].decode())["unit"]
-    resources = Path(f.fmu.unzipDirectory) / "resources"
+    resources = Path(hosted.fmu.unzipDirectory) / "resources"
     plant = Plant(from_dict(json.loads((resources / "armrobot_description.json").read_text()), "FMU"))
     named = variables(plant, np.array(state["q"]), np.array(state["v"]))
     assert set(named) == {o for o in outputs if not o.startswith(("robot.hand.", "interaction."))}
     assert {f"arm.{c}.{s}" for c in ("elv_angle", "elbow_flexion", "pro_sup") for s in ("phi", "w")} <= set(named)
     assert abs(named["arm.elbow_flexion.w"]) > 1e-6  # the arm moves: the values are not the start values
-    np.testing.assert_array_equal(f.get(*named), list(named.values()))
-    f.close()
+    np.testing.assert_array_equal(c.get(*named), list(named.values()))
+    c.close(), hosted.close()

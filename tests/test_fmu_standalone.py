@@ -1,7 +1,8 @@
-"""The reduced plant's native kernel in the FMU binary (fmu/native/kernel.c), against the same
-FMU run entirely in Python (ARMROBOT_FMU_KERNEL=0): the motion bit for bit, every output
-(the hand position from the tree's kinematics, the weld wrench from the arm's inverse
-dynamics against the DAE's exact multipliers), FMU states, retuned friction, and the errors."""
+"""The standalone C plant FMU (fmu/native/plant over plant/native/reduced.c) against the same
+model's FMU hosted by armrobot's Python (its reference, runtime="python"): the motion bit for
+bit, every output (the hand position from the tree's kinematics, the weld wrench from the arm's
+inverse dynamics against the DAE's exact multipliers), FMU states, retuned friction, and the
+refusals with their messages."""
 
 from __future__ import annotations
 
@@ -25,9 +26,12 @@ CASES = {  # id: (model, arm, FMI version, side)
 
 @pytest.fixture(scope="module", params=list(CASES))
 def case(request, tmp_path_factory):
+    """(standalone FMU, Python-hosted FMU, side) of one case."""
     model, arm, fmi, side = CASES[request.param]
-    path = build_fmu(model, tmp_path_factory.mktemp("kernel") / f"{request.param}.fmu", arm=arm, fmi=fmi, side=side)
-    return path, side
+    folder = tmp_path_factory.mktemp("standalone")
+    c, hosted = (build_fmu(model, folder / f"{request.param}-{runtime}.fmu", arm=arm, fmi=fmi, side=side,
+                           platforms="host", runtime=runtime) for runtime in ("c", "python"))
+    return c, hosted, side
 
 
 def _start(path, side: str) -> Instance:
@@ -57,10 +61,9 @@ def _run(f: Instance, steps: int, start: int = 0) -> np.ndarray:
     return np.array(rows)
 
 
-def _both(path, side, monkeypatch, steps: int) -> tuple[np.ndarray, np.ndarray, list[str]]:
+def _both(c, hosted, side, steps: int) -> tuple[np.ndarray, np.ndarray, list[str]]:
     out = []
-    for flag in ("1", "0"):
-        monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
+    for path in (c, hosted):
         f = _start(path, side)
         out.append(_run(f, steps))
         names = _outputs(f)
@@ -69,11 +72,10 @@ def _both(path, side, monkeypatch, steps: int) -> tuple[np.ndarray, np.ndarray, 
     return out[0], out[1], names
 
 
-def test_the_kernel_steps_bit_for_bit_as_python_and_agrees_on_every_output(case, monkeypatch, capfd):
-    path, side = case
-    native, python, names = _both(path, side, monkeypatch, 120)
+def test_the_standalone_fmu_steps_bit_for_bit_as_python_and_agrees_on_every_output(case, capfd):
+    native, python, names = _both(*case, 120)
     log = capfd.readouterr().out
-    assert "native kernel on" in log and "refused" not in log
+    assert "standalone C: no Python" in log and "refused" not in log
     motors = [names.index(f"robot.motor{m}.{x}") for m in (1, 2) for x in ("phi", "w")]
     assert np.array_equal(native[:, motors], python[:, motors])  # the same RK4, operation for operation
     for j, name in enumerate(names):
@@ -83,17 +85,9 @@ def test_the_kernel_steps_bit_for_bit_as_python_and_agrees_on_every_output(case,
     assert np.ptp(python[:, motors[0]]) > 1e-3  # it moved
 
 
-def test_kernel_off_by_environment_says_nothing_of_a_kernel(case, monkeypatch, capfd):
-    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "0")
-    f = _start(*case)
-    _run(f, 3)
-    f.fmu.freeInstance()
-    assert "native kernel" not in capfd.readouterr().out
-
-
-def test_fmu_state_rolls_back_exactly_with_the_kernel(case, monkeypatch):
-    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "1")
-    f = _start(*case)
+def test_fmu_state_rolls_back_exactly_in_c(case):
+    c, _, side = case
+    f = _start(c, side)
     _run(f, 30)
     state = f.fmu.getFMUState()
     first = _run(f, 20, start=30)
@@ -102,12 +96,12 @@ def test_fmu_state_rolls_back_exactly_with_the_kernel(case, monkeypatch):
     assert np.array_equal(first, again)
     if not f.fmi3:  # serialised, into a fresh instance
         data = f.fmu.serializeFMUstate(state)
-        g = _start(*case)
+        g = _start(c, side)
         g.fmu.setFMUState(g.fmu.deSerializeFMUstate(data))
         assert np.array_equal(_run(g, 20, start=30), first)
         g.fmu.freeInstance()
     f.fmu.freeFMUState(state)
-    f.fmu.reset()  # and back to instantiation: the kernel goes and comes back with initialisation
+    f.fmu.reset()  # and back to instantiation: the plant goes and comes back with initialisation
     f.fmu.setupExperiment(startTime=0.0) if not f.fmi3 else None
     f.fmu.enterInitializationMode()
     f.fmu.exitInitializationMode()
@@ -127,11 +121,10 @@ def _drive_out_of_range(f: Instance) -> tuple[int, float]:
     raise AssertionError("the elbow never left its range")
 
 
-def test_refusals_are_python_errors_with_the_state_kept(case, monkeypatch, capfd):
-    runs = []
-    for flag in ("1", "0"):
-        monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
-        f = _start(*case)
+def test_refusals_are_those_of_python_with_the_same_messages_and_the_state_kept(case, capfd):
+    runs, logs = [], []
+    for path in case[:2]:
+        f = _start(path, case[2])
         with pytest.raises(FMICallException):
             f.set("robot.motor1.tau", float("nan"))
         steps, phi = _drive_out_of_range(f)
@@ -143,4 +136,6 @@ def test_refusals_are_python_errors_with_the_state_kept(case, monkeypatch, capfd
         f.fmu.freeInstance()
         log = capfd.readouterr().out
         assert "is not a finite number" in log and "outside its range" in log and "doStep from t =" in log
+        logs.append([line for line in log.splitlines() if line.startswith("[ERROR]")])
     assert runs[0] == runs[1]
+    assert logs[0] == logs[1]  # word for word

@@ -1,12 +1,10 @@
-"""Adversarial review of the reduced plant's native kernel (fmu/native/kernel.c, the bridge's
-protocol): what importers do that tests/test_fmu_kernel.py does not, each checked against the
-same FMU run entirely in Python (ARMROBOT_FMU_KERNEL=0) or against itself read another way."""
+"""Adversarial review of the standalone C plant FMU: what importers do that
+tests/test_fmu_standalone.py does not, each checked against the same model's Python-hosted FMU
+(runtime="python", the reference) or against itself read another way."""
 
 from __future__ import annotations
 
 import math
-import struct
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +13,7 @@ from fmpy.fmi1 import FMICallException
 
 from armrobot.fmu.builder import build_fmu
 
-from .test_fmu import Instance, _unpacked
+from .test_fmu import Instance
 
 H = 1e-3
 START = {"robot.shoulder.phi_start": 0.3, "robot.elbow.phi_start": 1.4, "robot.shoulder.w_start": 0.5,
@@ -27,10 +25,15 @@ BUILDS = {  # id: (model, arm, FMI version, side)
 }
 
 
+RUNTIMES = ("c", "python")  # the standalone FMU and its Python-hosted reference
+
+
 @pytest.fixture(scope="module")
-def fmus(tmp_path_factory) -> dict[str, Path]:
+def fmus(tmp_path_factory) -> dict[str, dict[str, Path]]:
+    """Per build: its standalone ('c') and its Python-hosted ('python') FMU."""
     folder = tmp_path_factory.mktemp("review")
-    return {key: build_fmu(model, folder / f"{key}.fmu", arm=arm, fmi=fmi, side=side)
+    return {key: {r: build_fmu(model, folder / f"{key}-{r}.fmu", arm=arm, fmi=fmi, side=side, platforms="host",
+                               runtime=r) for r in RUNTIMES}
             for key, (model, arm, fmi, side) in BUILDS.items()}
 
 
@@ -55,13 +58,12 @@ def _reals(f: Instance, vrs: list[int]) -> np.ndarray:
     return np.array((f.fmu.getFloat64 if f.fmi3 else f.fmu.getReal)(vrs))
 
 
-def test_a_get_mixing_outputs_with_parameters_and_time_answers_the_outputs_as_alone(fmus, monkeypatch):
+def test_a_get_mixing_outputs_with_parameters_and_time_answers_the_outputs_as_alone(fmus):
     """libcosim reads every variable each step (and FMI 3 importers the time): the outputs in a
     read of reals mixed with others were all Python's, a few 1e-12 N (wrench) and, right after initialisation, up to 1e-10
     rad (arm coordinates, assembled q instead of the map of θ) off the same outputs read alone."""
-    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "1")
     for key in ("4link+arm-left-fmi3", "12link+active-arm"):
-        f = Instance(fmus[key], parameters=START)
+        f = Instance(fmus[key]["c"], parameters=START)
         outputs = [f.vr[n] for n in _names(f, "output")]
         expected = {v.valueReference: START.get(v.name, float(v.start)) for v in f.md.modelVariables
                     if v.causality == "parameter" and v.type in ("Real", "Float64")}
@@ -83,9 +85,7 @@ def test_a_get_mixing_outputs_with_parameters_and_time_answers_the_outputs_as_al
         f.fmu.freeInstance()
 
 
-def _trajectory(path: Path, flag: str, monkeypatch, steps: int = 20, step_size: float = 1e-3,
-                h: float = H) -> np.ndarray:
-    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
+def _trajectory(path: Path, steps: int = 20, step_size: float = 1e-3, h: float = H) -> np.ndarray:
     f = Instance(path, parameters={**START, "solver.step_size": step_size})
     rows = [_step(f, k, k * h, h) for k in range(steps)]
     f.fmu.freeInstance()
@@ -94,19 +94,18 @@ def _trajectory(path: Path, flag: str, monkeypatch, steps: int = 20, step_size: 
 
 @pytest.mark.parametrize("step_size, h, steps", [(1e-3, 1e-6, 30), (1e-5, 0.05, 2), (1e-3, 0.0105, 4),
                                                  (0.1, 0.003, 4), (1e-6, 1e-3, 2)])
-def test_tiny_and_large_communication_steps_bit_for_bit(fmus, monkeypatch, step_size, h, steps):
-    native = _trajectory(fmus["4link"], "1", monkeypatch, steps, step_size, h)
-    python = _trajectory(fmus["4link"], "0", monkeypatch, steps, step_size, h)
+def test_tiny_and_large_communication_steps_bit_for_bit(fmus, step_size, h, steps):
+    native = _trajectory(fmus["4link"]["c"], steps, step_size, h)
+    python = _trajectory(fmus["4link"]["python"], steps, step_size, h)
     assert np.array_equal(native, python)
     assert np.ptp(native[:, 0]) > 0 or steps == 2  # it moved
 
 
-def test_interleaved_instances_of_two_builds_and_states_across_kernel_on_and_off(fmus, monkeypatch):
-    """Two instances of one FMU and one of another build stepped in turn, kernel on, equal the
-    same instances alone with the kernel off; an FMU state taken with the kernel on resumes
-    exactly in an instance with it off, and back."""
-    a_path, c_path = fmus["4link"], fmus["4link+arm-left-fmi3"]
-    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "1")
+def test_interleaved_instances_of_two_builds_and_states_across_runtimes(fmus):
+    """Two instances of one standalone FMU and one of another build stepped in turn equal the same
+    instances alone in the Python-hosted FMUs; a state of the standalone FMU resumes exactly after
+    a round trip through serialisation, in a fresh instance."""
+    a_path, c_path = fmus["4link"]["c"], fmus["4link+arm-left-fmi3"]["c"]
     other = {**START, "robot.elbow.phi_start": 1.1}
     a, b = Instance(a_path, "a", parameters=START), Instance(a_path, "b", parameters=other)
     c = Instance(c_path, "c", parameters=START)
@@ -116,35 +115,30 @@ def test_interleaved_instances_of_two_builds_and_states_across_kernel_on_and_off
             rows[name].append(_step(f, k))
     state = a.fmu.getFMUstate()
     data = a.fmu.serializeFMUstate(state)
-    after_on = a.get(*_names(a, "output"))
+    after = a.get(*_names(a, "output"))
     for f in (a, b, c):
         f.fmu.freeInstance()
-    assert np.array_equal(np.array(rows["a"]), _trajectory(a_path, "0", monkeypatch, 15))
-    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "0")
-    alone_b = Instance(a_path, parameters=other)
-    alone_c = Instance(c_path, parameters=START)
+    assert np.array_equal(np.array(rows["a"]), _trajectory(fmus["4link"]["python"], 15))
+    alone_b = Instance(fmus["4link"]["python"], parameters=other)
+    alone_c = Instance(fmus["4link+arm-left-fmi3"]["python"], parameters=START)
     for name, f in (("b", alone_b), ("c", alone_c)):
         out = [_step(f, k) for k in range(15)]
         tolerance = 1e-9 * max(1.0, np.abs(out).max())  # the weld wrench: tree inverse dynamics vs the DAE
         assert np.abs(np.array(rows[name]) - np.array(out)).max() <= tolerance, name
-    # a kernel-on state into a kernel-off instance, stepped on, then back into kernel on
-    g = alone_b
+    g = Instance(a_path, parameters=other)  # the state sets its own start angles too
     g.fmu.setFMUstate(g.fmu.deSerializeFMUstate(data))
-    assert np.array_equal(g.get(*_names(g, "output")), after_on)
-    off = [_step(g, k) for k in range(15, 25)]
-    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "1")
-    h = Instance(a_path, parameters=START)
-    h.fmu.setFMUstate(h.fmu.deSerializeFMUstate(data))
-    on = [_step(h, k) for k in range(15, 25)]
-    assert np.array_equal(on, off)
-    for f in (alone_b, alone_c, h):
+    assert np.array_equal(g.get(*_names(g, "output")), after)
+    on = [_step(g, k) for k in range(15, 25)]
+    alone_a = Instance(fmus["4link"]["python"], parameters=START)
+    expected = [_step(alone_a, k) for k in range(25)][15:]
+    assert np.array_equal(on, expected)
+    for f in (alone_b, alone_c, g, alone_a):
         f.fmu.freeInstance()
 
 
-def _life_cycle(path: Path, flag: str, monkeypatch) -> list:
+def _life_cycle(path: Path, side: str) -> list:
     """Inputs set in Initialization Mode only, an infinite input, terminate then read, reset and
     initialise again on the other side; every value read on the way."""
-    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
     f = Instance(path, parameters=START, initialize=False)
     outputs, inputs, seen = _names(f, "output"), _names(f, "input"), []
     for n, name in enumerate(inputs):
@@ -162,7 +156,7 @@ def _life_cycle(path: Path, flag: str, monkeypatch) -> list:
     with pytest.raises(FMICallException):
         f.fmu.doStep(9 * H, H)
     f.fmu.reset()
-    side = "right" if BUILDS[path.stem][3] == "left" else "left"
+    side = "right" if side == "left" else "left"
     if f.fmi3:
         f.fmu.enterInitializationMode(startTime=0.5)
     else:
@@ -177,18 +171,17 @@ def _life_cycle(path: Path, flag: str, monkeypatch) -> list:
     return seen
 
 
-def test_life_cycle_with_the_kernel_equals_python(fmus, monkeypatch):
-    native = np.array(_life_cycle(fmus["4link"], "1", monkeypatch))
-    python = np.array(_life_cycle(fmus["4link"], "0", monkeypatch))
+def test_life_cycle_in_c_equals_python(fmus):
+    native = np.array(_life_cycle(fmus["4link"]["c"], BUILDS["4link"][3]))
+    python = np.array(_life_cycle(fmus["4link"]["python"], BUILDS["4link"][3]))
     assert np.array_equal(native, python)
     assert not np.array_equal(native[9], native[10])  # the other side moves otherwise
 
 
-def test_outputs_after_a_refused_step_are_those_before_it(fmus, monkeypatch):
+def test_outputs_after_a_refused_step_are_those_before_it(fmus):
     runs = []
-    for flag in ("1", "0"):
-        monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
-        f = Instance(fmus["4link+arm-left-fmi3"], parameters=START)
+    for runtime in RUNTIMES:
+        f = Instance(fmus["4link+arm-left-fmi3"][runtime], parameters=START)
         names, last = _names(f, "output"), None
         for k in range(3000):  # alternating torques: the refused step's differ from the last good one's
             f.set("robot.motor2.tau", -(30.0 if k % 2 else 20.0))
@@ -197,60 +190,16 @@ def test_outputs_after_a_refused_step_are_those_before_it(fmus, monkeypatch):
             except FMICallException:
                 break
             last = f.get(*names)
+        else:
+            raise AssertionError("no step was refused")
         runs.append((last, f.get(*names)))
         f.fmu.freeInstance()
     for before, after in runs:
         assert np.array_equal(before, after)
 
 
-def test_the_c_importer_runs_the_kernel_bit_for_bit_as_python(fmus, tmp_path):
-    """tests/native/fmi2_importer.c (no Python in its process) with the kernel on and off."""
-    exe = tmp_path / "fmi2_importer"
-    subprocess.run(["cc", "-std=c11", "-D_DEFAULT_SOURCE", "-O1", "-o", str(exe),
-                    str(Path(__file__).parent / "native" / "fmi2_importer.c"), "-ldl", "-lm", "-lpthread"], check=True)
-    binary, guid, vr = _unpacked(fmus["4link"])
-    refs = [str(vr[n]) for n in ("robot.motor1.tau", "robot.motor2.tau", "robot.motor1.phi", "robot.motor2.phi")]
-    out = {}
-    for flag in ("1", "0"):
-        run = subprocess.run([str(exe), str(binary), (binary.parents[2] / "resources").as_uri(), guid, "400", str(H),
-                              *refs], capture_output=True, text=True, timeout=300,
-                             env={"PATH": "/usr/bin:/bin", "ARMROBOT_FMU_KERNEL": flag})
-        assert run.returncode == 0, run.stderr
-        out[flag] = np.loadtxt(run.stdout.splitlines())
-    assert np.array_equal(out["1"], out["0"]) and np.ptp(out["1"][:, 0]) > 1e-3
-
-
-def test_a_new_stepper_where_a_freed_one_was_gets_its_own_kernel(fmus, tmp_path, monkeypatch):
-    """The kernel's static part was cached under id(stepper): CPython gives a new object the
-    address of a freed one, so after terminate (the stepper goes), reset and initialisation on the
-    other side, the new stepper could get the old side's equations. Every id() made equal here."""
-    import zipfile
-
-    from armrobot.fmu import kernel
-    from armrobot.fmu.slave import Slave
-
-    zipfile.ZipFile(fmus["4link"]).extractall(tmp_path)
-    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", "1")
-    monkeypatch.setattr(kernel, "id", lambda _: 1, raising=False)  # the address reused
-
-    def started(slave: Slave, side: str) -> bytes:
-        slave.enter_initialization_mode(0.0)
-        slave.set("string", struct.pack("I", slave.unit.value_reference["side"]), side.encode() + b"\0")
-        assert slave.exit_initialization_mode()[0] == 0
-        return slave.kernel()[1]
-
-    slave = Slave(str(tmp_path / "resources"), "reused", 2, False)
-    right = started(slave, "right")
-    slave.terminate()
-    slave.reset()
-    left = started(slave, "left")
-    fresh = started(Slave(str(tmp_path / "resources"), "fresh", 2, False), "left")
-    assert left == fresh and left != right
-
-
-def _retuned(path: Path, flag: str, monkeypatch) -> np.ndarray:
+def _retuned(path: Path) -> np.ndarray:
     """Outputs read after each step and again right after retuning friction between steps."""
-    monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
     f = Instance(path, parameters=START)
     names, rows = _names(f, "output"), []
     for k in range(12):
@@ -263,38 +212,35 @@ def _retuned(path: Path, flag: str, monkeypatch) -> np.ndarray:
     return np.array(rows)
 
 
-def test_friction_retuned_between_steps_acts_from_the_next_step_as_in_python(fmus, monkeypatch):
+def test_friction_retuned_between_steps_acts_from_the_next_step_as_in_python(fmus):
     """A tunable parameter set between steps changes nothing until the next doStep: the weld
     wrench read right after it (it depends on the friction through the accelerations) was the
-    new friction's with the kernel, the last step's without (0.7 N apart on the 12-link arm)."""
-    path = fmus["4link+arm-left-fmi3"]
-    native, python = _retuned(path, "1", monkeypatch), _retuned(path, "0", monkeypatch)
+    new friction's in the old native kernel, the last step's in Python (0.7 N apart on the 12-link arm)."""
+    native, python = (_retuned(fmus["4link+arm-left-fmi3"][r]) for r in RUNTIMES)
     assert np.array_equal(native[:, :4], python[:, :4])
     scale = np.maximum(1.0, np.abs(python).max(axis=0))
     assert (np.abs(native - python) <= 1e-9 * scale).all()
 
 
-def test_outputs_right_after_initialisation_equal_with_the_kernel_on_and_off(fmus, monkeypatch):
+def test_outputs_right_after_initialisation_equal_in_c_and_python(fmus):
     for key in ("4link", "4link+arm-left-fmi3"):
         first = []
-        for flag in ("1", "0"):
-            monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
-            f = Instance(fmus[key], parameters=START)
+        for runtime in RUNTIMES:
+            f = Instance(fmus[key][runtime], parameters=START)
             names = [n for n in _names(f, "output") if not n.startswith("interaction.")]
             first.append(f.get(*names))
             f.fmu.freeInstance()
         assert np.array_equal(*first), key
 
 
-def test_fmpy_simulate_fmu_validated_with_the_kernel_equals_python(fmus, monkeypatch):
+def test_fmpy_simulate_fmu_validated_in_c_equals_python(fmus):
     """fmpy's own master (validate=True), an input signal and a tunable start value."""
     from fmpy import simulate_fmu
 
     signal = np.array([(0.0, 0.2), (0.05, -0.3), (0.1, 0.1)], dtype=[("time", float), ("robot.motor1.tau", float)])
     runs = []
-    for flag in ("1", "0"):
-        monkeypatch.setenv("ARMROBOT_FMU_KERNEL", flag)
-        runs.append(simulate_fmu(str(fmus["12link+active-arm"]), validate=True, stop_time=0.1, output_interval=1e-3,
+    for runtime in RUNTIMES:
+        runs.append(simulate_fmu(str(fmus["12link+active-arm"][runtime]), validate=True, stop_time=0.1, output_interval=1e-3,
                                  input=signal, start_values={"robot.friction.enabled": True,
                                                              "robot.motor2.friction.viscous": 0.4}))
     native, python = runs
