@@ -20,7 +20,8 @@ from setuptools import Extension, setup
 
 ROOT = Path(__file__).resolve().parent
 NOT_PACKAGES = {"tests"}                     # top-level folders with an __init__.py that do not ship
-DATA_SUFFIXES = {".json", ".c3d", ".c", ".h"}  # descriptions and parameter sets, bundled trials, FMU sources
+# descriptions and parameter sets, bundled trials, FMU sources, the report page's template, script and style
+DATA_SUFFIXES = {".json", ".c3d", ".c", ".h", ".html", ".js", ".css"}
 NATIVE = ["fmu/native/python_api.c", "fmu/native/bridge.c", "fmu/native/kernel.c"]
 
 

@@ -90,17 +90,6 @@ def _naming(path):
         raise type(e)(f"{path}: {e}") from None
 
 
-def _recorded(trial):
-    """(angles, rates, accelerations) of a trial keyed L1Ang / L2Ang, as recorded (rad; None when absent)."""
-
-    def pair(kind: str, required: bool):
-        if not required and not (trial.has(f"L1{kind}") and trial.has(f"L2{kind}")):
-            return None
-        return {"L1Ang": trial.side_channel(f"L1{kind}"), "L2Ang": trial.side_channel(f"L2{kind}")}
-
-    return pair("Ang", True), pair("Vel", False), pair("Acc", False)
-
-
 def cmd_dof(args) -> int:
     from armrobot.models import library
     from armrobot.plant.audit import audit
@@ -128,11 +117,12 @@ def cmd_inverse(args) -> int:
     from armrobot import api
     from armrobot.data import csvfile
     from armrobot.data.files import read_trial
+    from armrobot.data.trial import recorded_angles
 
     desc = _model(args)
     trial = read_trial(args.trial, args.side)  # by suffix, as verify reads it
     with _naming(args.trial):
-        columns = {"time": trial.time, **api.inverse(desc, trial.time, *_recorded(trial), args.cutoff,
+        columns = {"time": trial.time, **api.inverse(desc, trial.time, *recorded_angles(trial), args.cutoff,
                                                      args.convention)}
     csvfile.write(args.out, columns, args.force)
     print(f"wrote {args.out}: {trial.time.size} samples, columns {', '.join(columns)}")
@@ -143,7 +133,7 @@ def cmd_forward(args) -> int:
     from armrobot import api
     from armrobot.data import csvfile
     from armrobot.data.files import read_trial
-    from armrobot.data.trial import channel
+    from armrobot.data.trial import channel, recorded_angles
     from armrobot.plant.replay import trial_start
 
     desc = _model(args)
@@ -152,7 +142,7 @@ def cmd_forward(args) -> int:
     start = None
     if args.trial:
         trial = read_trial(args.trial, args.side)  # by suffix, as verify reads it
-        angles, rates, _ = _recorded(trial)
+        angles, rates, _ = recorded_angles(trial)
         with _naming(args.trial):
             start = trial_start(trial.time, angles, rates, args.cutoff)
     with _naming(args.torques):

@@ -80,6 +80,19 @@ class Trial:
         return channel(self.side, name) in self.channels
 
 
+def recorded_angles(trial: Trial) -> tuple[dict, dict | None, dict | None]:
+    """(angles, rates, accelerations) of a trial's robot keyed L1Ang / L2Ang, as recorded (rad,
+    rad/s, rad/s²): its side's L1Ang, L2Ang (required), L1Vel, L2Vel and L1Acc, L2Acc (None when
+    the pair is not there)."""
+
+    def pair(kind: str, required: bool):
+        if not required and not (trial.has(f"L1{kind}") and trial.has(f"L2{kind}")):
+            return None
+        return {"L1Ang": trial.side_channel(f"L1{kind}"), "L2Ang": trial.side_channel(f"L2{kind}")}
+
+    return pair("Ang", True), pair("Vel", False), pair("Acc", False)
+
+
 def check_samples(source: str, name: str, values: np.ndarray, time: np.ndarray | None = None) -> None:
     """Raise a TrialError naming the first NaN / infinite sample of `values`."""
     bad = np.flatnonzero(~np.isfinite(values))
