@@ -10,7 +10,8 @@ The Python API is this package's own namespace (defined in :mod:`armrobot.api`):
 controller protocol :class:`Controller` (with :class:`PositionController`,
 :class:`Reference`), and co-simulation: :func:`build_controller_fmu`, :func:`system_of`,
 :class:`System`, :class:`ComponentSpec`, :func:`cosimulate`, :func:`write_ssp`,
-:func:`open_ssp` (from :mod:`armrobot.cosim`). SI units, angles in rad. Errors a user can cause raise
+:func:`open_ssp` (from :mod:`armrobot.cosim`), and :func:`view`, the interactive 3-D replay
+report (:mod:`armrobot.viewer`). SI units, angles in rad. Errors a user can cause raise
 :class:`armrobot.errors.ArmrobotError` with a one-line message.
 """
 
@@ -22,7 +23,7 @@ __version__ = "0.1.0"
 # the runtime inside each FMU) stays free of Exudyn, SciPy and Dask.
 _API = ("model", "model_names", "Subject", "ModelDescription", "Plant", "audit", "DofAudit", "inverse", "forward",
         "verify", "Verification", "bundled_trials", "build_fmu", "Controller", "PositionController", "Reference",
-        "build_controller_fmu", "system_of", "System", "ComponentSpec", "cosimulate", "write_ssp", "open_ssp")
+        "build_controller_fmu", "system_of", "System", "ComponentSpec", "cosimulate", "write_ssp", "open_ssp", "view")
 __all__ = list(_API)
 
 

@@ -25,6 +25,9 @@ Co-simulation: :func:`build_fmu` and :func:`build_controller_fmu` make FMUs,
 :class:`System`, :func:`cosimulate` steps it (fixed-step master over fmpy), and
 :func:`write_ssp` / :func:`open_ssp` keep it as an SSP file.
 
+Reports: :func:`view` writes a model, a trial or a run's CSV as one self-contained HTML page
+(the linkage and the arm in 3-D, the plots on the same time cursor; :mod:`armrobot.viewer`).
+
 The command line (``armrobot …``) is a thin layer over these functions.
 """
 
@@ -61,7 +64,9 @@ from armrobot.plant.system import Plant
 __all__ = ["model", "model_names", "Subject", "ModelDescription", "Plant", "audit", "DofAudit", "inverse", "forward",
            "verify", "Verification", "bundled_trials", "build_fmu", "Controller", "PositionController", "Reference",
            # co-simulation (armrobot.cosim): systems of FMUs and Python controllers wired by name, SSP files
-           "build_controller_fmu", "system_of", "System", "ComponentSpec", "cosimulate", "write_ssp", "open_ssp"]
+           "build_controller_fmu", "system_of", "System", "ComponentSpec", "cosimulate", "write_ssp", "open_ssp",
+           # the interactive 3-D replay report (armrobot.viewer)
+           "view"]
 
 Series = dict[str, np.ndarray]
 Start = tuple[dict[str, float], dict[str, float]]
@@ -224,3 +229,39 @@ def verify(paths: Iterable[str | Path] | None = None, model: str = "kinarm-exo",
     good, failed = evaluate_trials(files, model, as_condition, tuple(conditions), side, robot, plant, via_fmu, jobs,
                                    dask)
     return Verification(good, failed, summarise(good))
+
+
+def view(target: str | Path | ModelDescription, trial: str | Path | None = None, run: str | Path | None = None,
+         out: str | Path = "view.html", force: bool = False, side: str = "right",
+         cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> Path:
+    """Write the interactive replay report of a model (a bundled name, a description ``.json`` or a
+    :class:`ModelDescription`; `side` for a name or file) to `out` (.html; kept unless `force`): the
+    linkage and the arm in 3-D and the plots on one time cursor (play / pause, slider, speed), in
+    one HTML file that needs no server and no network (:mod:`armrobot.viewer`).
+
+    Alone: the model at its neutral pose. With `trial` (.c3d, .csv, .mot, .sto): animated through
+    the recording, with the model's inverse → forward round trip beside it (recorded against
+    simulated joint angles and torques, the residuals; with the arm, the interaction force). With
+    `run` (a CSV of ``forward``, ``inverse`` or ``cosim``): animated through the run, compared with
+    `trial` when both are given. Returns `out`."""
+    from armrobot import viewer
+
+    desc = target if isinstance(target, ModelDescription) else model(target, side)
+    return viewer.view(desc, trial, run, out, force, cutoff_hz)
+
+
+def cosim_plant(system: System) -> tuple[str, ModelDescription, str | None] | None:
+    """The plant of a co-simulated `system` for its report: (component name, the description its
+    FMU embeds, the side its parameters set or None), of the first FMU component built by
+    armrobot's build-fmu; None when it has none (the report then holds the plots alone)."""
+    from armrobot.cosim.system import FMU
+    from armrobot.errors import ArmrobotError
+    from armrobot.viewer.runs import fmu_description
+
+    for spec in system.components:
+        if spec.kind == FMU:
+            try:
+                return spec.name, fmu_description(spec.source), spec.parameters.get("side")
+            except ArmrobotError:
+                continue
+    return None

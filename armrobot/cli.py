@@ -195,6 +195,7 @@ def cmd_verify(args) -> int:
     from armrobot.verification import batch, report
     from armrobot.verification.synthetic import bundled_dir
     from armrobot.verification.verification import check_robot, evaluate_trials, summarise
+    from armrobot.viewer import report_of_verification
 
     try:
         conditions = tuple(int(c) for c in args.conditions.split(","))
@@ -209,7 +210,7 @@ def cmd_verify(args) -> int:
     if not files:
         raise ArmrobotError(f"no trial files (.c3d, .csv, .mot, .sto) in {', '.join(map(str, args.paths))}")
     earlier = [p for p in (out.glob("*") if out.is_dir() else [])
-               if p.name in ("trials.csv", "summary.json", "top_view.png") or p.name.startswith("condition")]
+               if p.name in ("trials.csv", "summary.json", "top_view.png", "report.html") or p.name.startswith("condition")]
     if earlier and not args.force:
         raise ArmrobotError(f"{out}: holds results of an earlier run (e.g. {earlier[0].name}); use --force to overwrite")
     targets = [out / n for n in ("trials.csv", "summary.json")]
@@ -238,11 +239,19 @@ def cmd_verify(args) -> int:
     stale = report.remove_stale_figures(out, figures + ([view] if view else []))
     print(f"{len(good)} trial(s) evaluated; wrote {targets[0]}, {targets[1]} and {len(figures) + bool(view)} figure(s) in {out}"
           + (f"; removed {len(stale)} figure(s) of the earlier run" if stale else ""))
+    _report(args, lambda: report_of_verification(good, out, report.setup_line(args.robot, args.model, args.plant,
+                                                                               args.via_fmu)))
     for r in good:
         for note in r.notes:
             print(f"armrobot: note: {r.file}: {note}", file=sys.stderr)
     batch.report_errors(r.error for r in failed)
     return 2 if failed else 0
+
+
+def _report(args, write) -> None:
+    """Write a command's replay report (armrobot.viewer) unless --no-report; say where."""
+    if not args.no_report:
+        print(f"wrote {write()} (the replay report: open it in a browser)")
 
 
 def _nothing_evaluated(files: int, failed: int, conditions: tuple[int, ...], out: Path) -> str:
@@ -314,6 +323,16 @@ def cmd_draw(args) -> int:
     q, _ = assembler.positions(plant.default_coordinates()[assembler.prescribed])
     draw(desc, dict(zip(plant.names, q)), args.out, args.force)
     print(f"wrote {args.out}")
+    return 0
+
+
+def cmd_view(args) -> int:
+    from armrobot import api
+
+    desc = _model(args)
+    with _naming(args.run or args.trial or args.out):
+        path = api.view(desc, args.trial, args.run, args.out, args.force, cutoff_hz=args.cutoff)
+    print(f"wrote {path} (open it in a browser: it needs no server and no network)")
     return 0
 
 
@@ -515,13 +534,21 @@ def cmd_cosim(args) -> int:
     from armrobot.data import csvfile
     from armrobot.errors import refuse_overwrite
 
+    from armrobot import api, viewer
+
     refuse_overwrite(args.out, args.force)  # before the run: a refused file costs no simulation
+    report = None if args.no_report else viewer.report_path(args.out)
+    if report is not None:
+        refuse_overwrite(report, args.force)
     with open_ssp(args.system) as system:
         result = simulate(system, args.stop_time, args.step, args.ordering, args.record, args.retry_smaller,
                           progress=True)
+        plant = api.cosim_plant(system)  # while the system's FMUs are unpacked
     csvfile.write(args.out, result.columns(), args.force)
     print(f"wrote {args.out}: {result.times.size} rows ({result.times[0]:g} to {result.times[-1]:g} s), "
           f"{len(result.names)} recorded variable(s), {args.ordering}")
+    name, desc, side = plant or (None, None, None)
+    _report(args, lambda: viewer.report_of_cosim(args.out, desc, report, name, side, args.force))
     return 0
 
 
@@ -529,12 +556,17 @@ def cmd_replay(args) -> int:
     from armrobot.verification.replay import replay
 
     return replay(args.trials, args.plant, args.controller, args.out, args.force, args.kp, args.kd, args.ordering,
-                  args.jobs, args.dask)
+                  args.jobs, args.dask, not args.no_report)
 
 
 def _output(s, help_text: str) -> None:
     s.add_argument("--out", required=True, type=Path, help=help_text)
     s.add_argument("--force", action="store_true", help="overwrite --out")
+
+
+def _no_report(s, where: str) -> None:
+    s.add_argument("--no-report", action="store_true",
+                   help=f"do not write the interactive 3-D replay report ({where}; one HTML file, see armrobot view)")
 
 
 def _batch_options(s) -> None:
@@ -593,6 +625,7 @@ def _cosim_parsers(sub) -> None:
     s.add_argument("--record", nargs="+", metavar="NAME", help="<component>.<variable> to record (default: every output)")
     s.add_argument("--retry-smaller", action="store_true", help="roll back a refused step and retry it in halves")
     _output(s, "the CSV file")
+    _no_report(s, "beside the CSV: the same name with .html")
     s.set_defaults(func=cmd_cosim)
 
     s = sub.add_parser("replay", help="replay trials through a plant FMU and a controller; tracking, torques, forces")
@@ -605,6 +638,7 @@ def _cosim_parsers(sub) -> None:
     _batch_options(s)
     s.add_argument("--out", type=Path, default=Path("out/replay"), help="folder for trials.csv, summary.json, figures")
     s.add_argument("--force", action="store_true", help="overwrite the results of an earlier replay in --out")
+    _no_report(s, "report.html in --out")
     s.set_defaults(func=cmd_replay)
 
 
@@ -694,6 +728,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--force", action="store_true", help="overwrite the results of an earlier run in --out")
     s.add_argument("--via-fmu", action="store_true",
                    help="run each chain's forward step as a co-simulation of the plant FMU and a torque FMU")
+    _no_report(s, "report.html in --out")
     plant_choice(s)
     s.set_defaults(func=cmd_verify)
 
@@ -751,6 +786,15 @@ def parser() -> argparse.ArgumentParser:
         model_args(s, positional=True)
         _output(s, "the file to write")
         s.set_defaults(func=func)
+    s = sub.add_parser("view", help="interactive 3-D replay report of a model, a trial or a run (one HTML file)")
+    model_args(s, positional=True)
+    s.add_argument("--trial", type=Path, help="a trial (.c3d, .csv, .mot, .sto): animate it, with the model's "
+                                               "inverse -> forward round trip beside the recording")
+    s.add_argument("--run", type=Path, help="a run's CSV (forward, inverse or cosim): animate it; with --trial, "
+                                             "compared with that recording")
+    s.add_argument("--cutoff", type=float, default=20.0, help="--trial: smoothing-spline cut-off (Hz), default 20")
+    _output(s, "the .html report")
+    s.set_defaults(func=cmd_view)
     _cosim_parsers(sub)
     return p
 

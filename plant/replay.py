@@ -12,7 +12,7 @@ from armrobot.errors import ArmrobotError
 
 from . import channels
 from .assembly import Assembler
-from .dynamics import MixedResult, Motion, forward_dynamics, joint_loads, mixed_dynamics, weld_wrench
+from .dynamics import MixedResult, Motion, forward_dynamics, joint_loads, mixed_dynamics, weld_reaction, weld_wrench
 from .motion import DEFAULT_CUTOFF_HZ, differentiate
 from .system import Plant
 
@@ -120,3 +120,14 @@ def coupled_outputs(plant: Plant, result: MixedResult, weld: str = "interaction"
         out[f"{weld}.hand.force.{axis}"] = hand_force[:, k]
         out[f"{weld}.hand.torque.{axis}"] = hand_torque[:, k]
     return out
+
+
+def interaction_force(plant: Plant, motion: Motion, multipliers: np.ndarray, weld: str = "interaction"
+                      ) -> dict[str, np.ndarray]:
+    """The force (N, ground axes) weld `weld` exerts on the hand at each sample of a mixed-dynamics
+    motion and its multipliers, ``{"x", "y", "z"}``, read from the weld's multipliers
+    (:func:`~armrobot.plant.dynamics.weld_reaction`); {} for a model without that weld."""
+    if not any(c.name == weld for c in plant.description.constraints):
+        return {}
+    force = np.array([weld_reaction(plant, q, mu, weld)[0] for q, mu in zip(motion.q, multipliers)])
+    return dict(zip("xyz", force.T))

@@ -28,6 +28,7 @@ from armrobot.errors import ArmrobotError
 from armrobot.plant import channels
 from armrobot.plant.dynamics import Motion, forward_dynamics, mixed_dynamics
 from armrobot.plant.motion import DEFAULT_CUTOFF_HZ
+from armrobot.plant.replay import interaction_force
 from armrobot.plant.system import Plant
 
 ARM_ACTUATED = ("elv_angle", "elbow_flexion")
@@ -46,6 +47,7 @@ class ChainResult:
     arm_angles: dict[str, np.ndarray] = field(default_factory=dict)
     arm_torques: dict[str, np.ndarray] = field(default_factory=dict)
     steps: list[str] = field(default_factory=list)
+    interaction: dict[str, np.ndarray] = field(default_factory=dict)  # on the hand, N, ground: the mixed step's
 
 
 def _robot_values(plant: Plant, angles: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -85,6 +87,7 @@ def robot_chain(plant: Plant, time: np.ndarray, angles: dict[str, np.ndarray], c
     motion = forward_dynamics(plant, time, {**torques, **(arm_loads or {})}, *_start(mixed.motion))
     return ChainResult(condition, time, angles, _robot_angles(plant, motion),
                        robot_torques=_unprefixed(plant, channels.channel_torques(plant.description, torques)),
+                       interaction=interaction_force(plant, mixed.motion, mixed.multipliers),
                        steps=["robot angles -(mixed)-> robot torques", "robot torques -(forward)-> robot angles"])
 
 
@@ -107,9 +110,10 @@ def _require_arm(plant: Plant, condition: int) -> None:
 
 
 def arm_chain(coupled: Plant, time, angles, cutoff_hz: float = DEFAULT_CUTOFF_HZ
-              ) -> tuple[Motion, dict[str, np.ndarray], dict[str, np.ndarray]]:
+              ) -> tuple[Motion, dict[str, np.ndarray], dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Robot angles →(mixed)→ arm angles →(mixed)→ arm torques: the robot motion, the arm's
-    angles (all coordinates) and its torques by arm actuator."""
+    angles (all coordinates), its torques by arm actuator and the hand's interaction force of
+    the second step (the arm driving the unpowered robot)."""
     kinematics = mixed_dynamics(coupled, time, _robot_values(coupled, angles), cutoff_hz=cutoff_hz).motion
     arm = [n for n in coupled.described_names if n.startswith("arm.")]
     arm_angles = {n: kinematics.q[:, coupled.index[n]] for n in arm}
@@ -119,16 +123,16 @@ def arm_chain(coupled: Plant, time, angles, cutoff_hz: float = DEFAULT_CUTOFF_HZ
                            {n: kinematics.v[:, i] for n, i in zip(driven, idx)},
                            {n: kinematics.a[:, i] for n, i in zip(driven, idx)})
     arm_torques = dict(zip(_motor_actuators(coupled, driven), mixed.loads.T))
-    return kinematics, arm_angles, arm_torques
+    return kinematics, arm_angles, arm_torques, interaction_force(coupled, mixed.motion, mixed.multipliers)
 
 
 def condition_3(coupled: Plant, time, angles, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> ChainResult:
     """Passive robot, active arm."""
     _require_arm(coupled, 3)
-    kinematics, arm_angles, arm_torques = arm_chain(coupled, time, angles, cutoff_hz)
+    kinematics, arm_angles, arm_torques, interaction = arm_chain(coupled, time, angles, cutoff_hz)
     motion = forward_dynamics(coupled, time, arm_torques, *_start(kinematics))
     return ChainResult(3, time, angles, _robot_angles(coupled, motion), arm_angles=arm_angles,
-                       arm_torques=arm_torques,
+                       arm_torques=arm_torques, interaction=interaction,
                        steps=["robot angles -(mixed)-> arm angles", "arm angles -(mixed)-> arm torques",
                               "arm torques -(forward)-> robot angles"])
 
@@ -136,7 +140,7 @@ def condition_3(coupled: Plant, time, angles, cutoff_hz: float = DEFAULT_CUTOFF_
 def condition_4(coupled: Plant, time, angles, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> ChainResult:
     """Active robot and active arm (cooperative): the arm provides 50 % of its torques."""
     _require_arm(coupled, 4)
-    _, arm_angles, arm_torques = arm_chain(coupled, time, angles, cutoff_hz)
+    _, arm_angles, arm_torques, _ = arm_chain(coupled, time, angles, cutoff_hz)
     share = {k: ARM_SHARE * v for k, v in arm_torques.items()}
     result = robot_chain(coupled, time, angles, 4, arm_loads=share, cutoff_hz=cutoff_hz)
     result.arm_angles, result.arm_torques = arm_angles, arm_torques

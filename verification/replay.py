@@ -164,7 +164,10 @@ def replay_trial(path: str | Path, plant: str | Path, controller: str, kp: float
                   "torque": {}, "segment": trial.segment, "target": trial.target,
                   # a controller .fmu runs as it is: how far its built-in reference is from this trial (deg)
                   "own_reference": reference_mismatch(built_in_reference(controller), trial)
-                  if controller.endswith(".fmu") else 0.0}
+                  if controller.endswith(".fmu") else 0.0,
+                  # for the replay report (armrobot.viewer): the robot angles, recorded and co-simulated
+                  "side": trial.side, "robot": {"recorded": {"L1Ang": l1, "L2Ang": l2},
+                                                "simulated": {"L1Ang": simulated["motor1"], "L2Ang": simulated["motor2"]}}}
     for j in JOINTS:
         rmse, pct, r = metrics(np.degrees(rec[j]), np.degrees(sim[j]))
         out.rows.append({"kind": "tracking", "joint": j, "rmse": rmse, "pct_rmse": pct, "r": r})
@@ -181,6 +184,7 @@ def replay_trial(path: str | Path, plant: str | Path, controller: str, kp: float
     forces = [f"plant.interaction.force.{a}" for a in "xyz"]
     if all(f in result.names for f in forces):
         parts = {a: result.column(f) for a, f in zip("xyz", forces)}
+        out.series["force"] = (result.times, dict(parts))
         parts["magnitude"] = np.sqrt(sum(v ** 2 for v in parts.values()))
         out.rows += [{"kind": "force", "joint": a, **_peak_rms(v)} for a, v in parts.items()]
     return out
@@ -248,17 +252,19 @@ def figures(out: Path, results: list[TrialResult]) -> list[Path]:
 
 def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "out/replay", force: bool = False,
            kp: float = KP, kd: float = KD, ordering: str = "gauss-seidel", processes: int = 1,
-           dask: str | None = None) -> int:
+           dask: str | None = None, report: bool = True) -> int:
     """The ``replay`` command: every trial (on `processes` local processes or the Dask scheduler
     `dask`, :func:`.batch.run`), then trials.csv, summary.json and the figures in `out`.
     A trial that fails is reported by name and the others are finished (exit status 2); when
     none succeeds, nothing is written (an earlier replay's results are kept) and ArmrobotError
-    says so."""
+    says so. `report`: also the interactive replay report, report.html (:mod:`armrobot.viewer`)."""
+    from armrobot.viewer import REPORT, report_of_replay
+
     out = Path(out)
     check_out_folder(out)
     with_arm = check_plant(plant)
     check_controller(controller, plant)
-    earlier = [p for p in (out.glob("*") if out.is_dir() else []) if p.name in ("trials.csv", "summary.json")
+    earlier = [p for p in (out.glob("*") if out.is_dir() else []) if p.name in ("trials.csv", "summary.json", REPORT)
                or p.name.endswith("_replay.png")]
     if earlier and not force:
         raise ArmrobotError(f"{out}: holds results of an earlier replay (e.g. {earlier[0].name}); use --force")
@@ -282,6 +288,8 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
         print(line)
     print(f"{len(results)} trial(s) replayed; wrote {out / 'trials.csv'}, {out / 'summary.json'} and "
           f"{len(written)} figure(s)")
+    if report:
+        print(f"wrote {report_of_replay(results, out, plant)} (the replay report: open it in a browser)")
     _warn_own_reference(controller, results)
     coupled = [r for r in results if r.condition in (2, 3, 4)]
     if coupled and not with_arm:  # the arm's loads are missing from such a replay

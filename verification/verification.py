@@ -164,7 +164,10 @@ def _evaluate(path, model, as_condition, conditions, side, forward=None, robot="
     recorded = dict(zip(JOINTS, joint_angles(angles["L1Ang"], angles["L2Ang"], trial.side)))
     simulated = dict(zip(JOINTS, joint_angles(chain.simulated["L1Ang"], chain.simulated["L2Ang"], trial.side)))
     result.series = {"time": trial.time, "segment": trial.segment, "target": trial.target,
-                     "angle": {j: (np.degrees(recorded[j]), np.degrees(simulated[j])) for j in JOINTS}}
+                     "angle": {j: (np.degrees(recorded[j]), np.degrees(simulated[j])) for j in JOINTS},
+                     # for the replay report (armrobot.viewer): what was simulated, its robot angles, the hand's force
+                     "model": plant.description, "robot": {"recorded": angles, "simulated": chain.simulated},
+                     "force": chain.interaction}
     for j in JOINTS:
         rmse, pct, r = metrics(np.degrees(recorded[j]), np.degrees(simulated[j]))
         result.rows.append({"kind": "angle", "joint": j, "rmse": rmse, "pct_rmse": pct, "r": r})

@@ -172,7 +172,7 @@ def _run_data(run: Run, models: _Models) -> dict:
         out["frames"] = {"start": float(frames[0]), "step": float(frames[1] - frames[0]) if frames.size > 1 else 0.0,
                          "count": int(frames.size), "points": encoded, "scale": scale}
         hand = _hand_index(scene)
-        if hand is not None:
+        if hand is not None and frames.size > 1:
             out["paths"].append({"name": f"hand path, {run.shows}", "kind": run.shows,
                                  "points": _floats(points[:, hand])})
             if run.recorded is not None and run.shows != "recorded":

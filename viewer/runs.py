@@ -30,6 +30,7 @@ from armrobot.plant.replay import coupled_outputs, initial_state, motion_from_to
 from armrobot.plant.system import Plant
 
 from .page import Panel, Run, comparison, components
+from .scene import TO_DISPLAY
 
 JOINTS = ("shoulder", "elbow")
 Series = dict[str, np.ndarray]
@@ -46,6 +47,13 @@ def joint_torque(torques: Series | None, side: str) -> Series | None:
     return None if not torques else dict(zip(JOINTS, joint_torques(torques["motor1"], torques["motor2"], side)))
 
 
+def in_display_axes(vector: Series) -> Series:
+    """A vector's ground components {x, y, z} (y up) in the 3-D view's axes: x right, y forward, z up."""
+    ground = np.array([vector["x"], vector["y"], vector["z"]])
+    shown = TO_DISPLAY @ ground.reshape(3, -1)
+    return {name: shown[k].reshape(np.shape(vector["x"])) for k, name in enumerate(("x right", "y forward", "z up"))}
+
+
 def robot_panels(time: np.ndarray, angles: tuple[Series | None, Series | None] = (None, None),
                  torques: tuple[Series | None, Series | None] = (None, None), simulated_time: np.ndarray | None = None,
                  torque_time: np.ndarray | None = None, force: tuple[np.ndarray, Series] | None = None,
@@ -54,7 +62,7 @@ def robot_panels(time: np.ndarray, angles: tuple[Series | None, Series | None] =
     elbow (deg; the recorded at `time`, the simulated at `simulated_time`, default `time`);
     `torques` (recorded, simulated) robot joint torques keyed shoulder, elbow (N·m; the
     simulated at `torque_time`, default `simulated_time`); `force` (times, {x, y, z}) the
-    interaction force on the hand (N); `arm` (times, {coordinate: rad}) the arm's joint angles."""
+    interaction force on the hand (N, ground axes; shown in the 3-D view's); `arm` (times, {coordinate: rad}) the arm's joint angles."""
     sim_time = time if simulated_time is None else simulated_time
     tau_time = sim_time if torque_time is None else torque_time
     out = []
@@ -65,7 +73,7 @@ def robot_panels(time: np.ndarray, angles: tuple[Series | None, Series | None] =
     if rec or sim:
         out += comparison("robot joint torques (TSHO, TELB)", "N·m", time if rec else tau_time, rec, sim, tau_time)
     if force is not None:
-        out.append(components("interaction force on the hand (ground axes)", "N", *force))
+        out.append(components("interaction force on the hand", "N", force[0], in_display_axes(force[1])))
     if arm is not None and arm[1]:
         out.append(components("arm joint angles", "deg", arm[0], {k: np.degrees(v) for k, v in arm[1].items()},
                               magnitude=False))
@@ -180,13 +188,20 @@ def csv_run(desc: ModelDescription | None, path: str | Path, trial: str | Path |
         recording = read_trial(trial, side)
         rec_angles, _, _ = recorded_angles(recording)
         rec_torques = _recorded_torques(recording)
-    if angles is None and torques is None and force is None and not arm and recording is None:
+    if angles is None and torques is None and force is None and not arm and recording is None and plant is None:
         raise TrialError(f"{path}: no column to show: expected robot angles ({{Side}}_L1Ang, …robot.motor1.phi), "
                          "motor torques (motor1_torque, …robot.motor1.tau) or …interaction.force.x")
     time = recording.time if recording is not None else table.time
     panels = robot_panels(time, (joint_degrees(rec_angles, side), joint_degrees(angles, side)),
                           (joint_torque(rec_torques, side), joint_torque(torques, side)), table.time, force=force,
                           arm=arm)
+    if not panels:  # a co-simulation without armrobot's names: every recorded variable, by component
+        by_component: dict[str, dict] = {}
+        for name in table.channels:
+            component, _, variable = name.partition(".")
+            by_component.setdefault(component, {})[variable or name] = table.get(name)
+        panels = [components(f"{c}: recorded variables", "", table.time, v, magnitude=False)
+                  for c, v in by_component.items()]
     shown, shows = (angles, "simulated") if angles is not None else (rec_angles, "recorded")
     notes = [f"{Path(path).name}: the run" + (f"; {Path(trial).name}: the recording" if trial else "")]
     if shown is None:

@@ -85,13 +85,13 @@
 
   function drawScene(run) {
     const div = el("view3d");
+    Plotly.purge(div);  // a new run may bring another model: start the scene afresh
+    div.textContent = "";
     if (!run.model) {
-      Plotly.purge(div);
       div.textContent = "no model to draw for this run";
       state.frames = null;
       return;
     }
-    div.textContent = "";
     const model = data.models[run.model];
     const frames = decodeFrames(run);
     const groups = groupsOf(model);
@@ -133,7 +133,7 @@
               xaxis: axis("x right (m)", 0), yaxis: axis("y forward (m)", 1), zaxis: axis("z up (m)", 2),
               camera: {eye: {x: 0.5, y: -1.5, z: 1.1}, up: {x: 0, y: 0, z: 1}}},
     };
-    Plotly.react(div, traces, layout, CONFIG);
+    Plotly.newPlot(div, traces, layout, CONFIG);
     state.frames = frames;
     state.groups = groups;
     state.traces = moving;
@@ -223,6 +223,9 @@
   function showRun(k) {
     play(false);
     const run = data.runs[k];
+    const g = data.groups.findIndex((group) => group.runs.includes(k));
+    if (String(g) !== el("group").value) { el("group").value = String(g); fillRuns(g); }
+    el("run").value = String(k);
     state.run = k;
     state.span = run.span;
     state.time = run.span[0];
