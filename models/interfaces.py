@@ -30,12 +30,16 @@ def as_matrix3(rows) -> Matrix3:
     return (a, b, c)
 
 
-def rotation_about(axis, angle: float) -> np.ndarray:
-    """Rotation matrix for `angle` (rad) about the unit vector `axis` (Rodrigues)."""
+def rotation_about(axis, angle) -> np.ndarray:
+    """Rotation matrix for `angle` (rad) about the unit vector `axis` (Rodrigues); for an array
+    of angles, one matrix per angle (shape (..., 3, 3))."""
     a = np.asarray(axis, dtype=float)
     a = a / np.linalg.norm(a)
     k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+    s, c = np.sin(angle), np.cos(angle)
+    if np.ndim(angle):
+        s, c = s[..., None, None], c[..., None, None]
+    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
 
 
 def z_to(axis) -> np.ndarray:

@@ -53,6 +53,7 @@ def test_data_and_native_sources_ship_by_suffix():
     assert {"native/bridge.c", "native/bridge.h", "native/fmi2.c", "native/fmi3.c"} <= set(data["armrobot.fmu"])
     assert "schema.json" in data["armrobot.models"]
     assert "kinarm_exo_params.json" in data["armrobot.models.robots"]
+    assert {"page/template.html", "page/viewer.js", "page/viewer.css"} <= set(data["armrobot.viewer"])  # the report's page
 
 
 def test_pyproject_keeps_no_package_list_and_uses_an_spdx_license():

@@ -69,7 +69,7 @@ def test_the_scene_puts_every_loop_point_where_exudyn_puts_it(coupled):
 @pytest.mark.parametrize("name", ["kinarm-exo", "kinarm-exo+arm"])
 @pytest.mark.parametrize("way", ["reduced map", "assembly"])
 def test_full_coordinates_close_every_loop_and_equal_the_assembly(name, way, monkeypatch):
-    plant = Plant(model(name))
+    plant = Plant(model(name))  # a new plant: nothing derived for it yet
     trial, l1, l2 = _trial_angles(stride=125)
     if way == "assembly":  # as for a description without an exact reduced plant
         def not_reducible(desc):
@@ -218,3 +218,15 @@ def test_no_report_skips_the_verify_and_replay_reports(tmp_path):
     assert main(["replay", trial, "--plant", str(plant), "--controller", "pd", "--out", str(tmp_path / "replay"),
                  "--no-report"]) == 0
     assert (tmp_path / "replay" / "trials.csv").is_file() and not (tmp_path / "replay" / "report.html").exists()
+
+
+def test_all_frames_at_once_equal_the_pose_of_each_frame(coupled):
+    """Scene.frames (the tree kinematics on arrays of samples) against Scene.pose frame by frame."""
+    desc = coupled.description
+    _, l1, l2 = _trial_angles(stride=50)
+    q = full_coordinates(coupled, l1, l2)
+    drawn = Scene.of(desc)
+    at_once = drawn.frames(coupled, q)
+    one_by_one = np.array([drawn.pose(desc, dict(zip(coupled.names, row))) for row in q])
+    assert at_once.shape == one_by_one.shape == (len(q), sum(drawn.sizes), 3)
+    assert np.abs(at_once - one_by_one).max() < 1e-13

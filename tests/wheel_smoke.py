@@ -80,6 +80,11 @@ def smoke(tmp: Path) -> None:
     run("armrobot build-controller-fmu pd", [str(armrobot), "build-controller-fmu", "pd", "--out", "pd.fmu"], work, env)
     trial = Path(where).parent / "data" / "bundled" / "cond2_target1_out_rep1.c3d"
     run("armrobot verify (one bundled trial)", [str(armrobot), "verify", str(trial), "--out", "verify"], work, env)
+    # the report's page (template, script, style) ships as package data, plotly.js with the plotly dependency
+    run("armrobot view (one bundled trial)", [str(armrobot), "view", "kinarm-exo+arm", "--trial", str(trial), "--out",
+                                               "v.html"], work, env)
+    if not (work / "verify" / "report.html").is_file() or "armrobot-data" not in (work / "v.html").read_text():
+        raise SmokeFailure("verify or view: no complete replay report (report.html, v.html)")
     print("  " + run("FMU stepped in fmpy", [str(python), "-c", STEP_FMU, "arm.fmu"], work, env).strip())
 
 

@@ -79,9 +79,26 @@ class Scene:
         return (np.vstack(parts) if parts else np.zeros((0, 3))) @ TO_DISPLAY.T
 
     def frames(self, plant: Plant, coordinates: np.ndarray) -> np.ndarray:
-        """:meth:`pose` at each row of `coordinates` (frames, plant.n), in plant.names order: (frames, points, 3)."""
-        names = plant.names
-        return np.array([self.pose(plant.description, dict(zip(names, q))) for q in coordinates])
+        """:meth:`pose` at each row of `coordinates` (frames, plant.n), in plant.names order:
+        (frames, points, 3); all frames at once (the tree kinematics on arrays of samples)."""
+        count = len(coordinates)
+        poses = body_poses(plant.description, dict(zip(plant.names, np.asarray(coordinates, dtype=float).T)))
+        placed = [(p.points, poses[p.body]) for p in self.polylines] + \
+                 [(m.point[None, :], poses[m.body]) for m in self.markers]
+        parts = [np.broadcast_to(np.einsum("...ij,kj->...ki", R, points) + np.asarray(o)[..., None, :],
+                                 (count, len(points), 3)) for points, (R, o) in placed]
+        return (np.concatenate(parts, axis=1) if parts else np.zeros((count, 0, 3))) @ TO_DISPLAY.T
+
+
+def exact_map(plant: Plant):
+    """The reduced equations of `plant` (their exact map q(θ)) where its check passes, else None;
+    derived once per plant and kept (a report poses many runs on each plant)."""
+    if not hasattr(plant, "_viewer_map"):
+        try:
+            plant._viewer_map = derive(plant.description)[0]
+        except NotReducible:
+            plant._viewer_map = None
+    return plant._viewer_map
 
 
 def full_coordinates(plant: Plant, l1: np.ndarray, l2: np.ndarray) -> np.ndarray:
@@ -95,10 +112,7 @@ def full_coordinates(plant: Plant, l1: np.ndarray, l2: np.ndarray) -> np.ndarray
     pre = channels.robot_prefix(desc)
     values = channels.coordinates_from_angles(desc, {pre + "L1Ang": np.atleast_1d(l1), pre + "L2Ang": np.atleast_1d(l2)})
     names = list(values)
-    try:
-        equations = derive(desc)[0]
-    except NotReducible:
-        equations = None
+    equations = exact_map(plant)
     if equations is not None and set(equations.coordinates) == set(names) and tuple(equations.names) == tuple(plant.names):
         return equations.coordinates_at(np.column_stack([values[n] for n in equations.coordinates]))
     assembler = Assembler(plant, names)
