@@ -32,7 +32,6 @@ FRAME_RATE = 50.0    # Hz: the 3-D frames' rate (a display's; the plots keep the
 MAX_FRAMES = 1500    # frames of one run at most (a long run is shown at a lower frame rate)
 MAX_POINTS = 1000    # samples of one plotted line at most (more are thinned to every k-th)
 INT16 = 32000        # the largest point coordinate maps to this integer
-KINDS = ("recorded", "simulated", "residual", "component")
 
 
 @dataclass

@@ -10,6 +10,7 @@ joint angles. Only the panels a source has data for are drawn.
 
 from __future__ import annotations
 
+import json
 import zipfile
 from dataclasses import replace
 from pathlib import Path
@@ -281,6 +282,4 @@ def fmu_description(path: str | Path) -> ModelDescription:
             text = z.read(f"resources/{DESCRIPTION_FILE}").decode("utf-8")
     except (OSError, KeyError, zipfile.BadZipFile):
         raise ArmrobotError(f"{path}: not a plant FMU of armrobot (no resources/{DESCRIPTION_FILE} inside)") from None
-    import json
-
     return replace(from_dict(json.loads(text), f"{Path(path).name}: embedded description"), source="")
