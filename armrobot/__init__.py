@@ -10,7 +10,8 @@ The Python API is this package's own namespace (defined in :mod:`armrobot.api`):
 controller protocol :class:`Controller` (with :class:`PositionController`,
 :class:`Reference`), and co-simulation: :func:`build_controller_fmu`, :func:`system_of`,
 :func:`system_with`, :class:`System`, :class:`ComponentSpec`, :func:`cosimulate`,
-:func:`cosimulate_ssp`, :func:`write_ssp`, :func:`open_ssp` (from :mod:`armrobot.cosim`). SI units, angles in rad. Errors a user can cause raise
+:func:`cosimulate_ssp`, :func:`write_ssp`, :func:`open_ssp` (from :mod:`armrobot.cosim`), and :func:`view`, the
+interactive 3-D replay report (:mod:`armrobot.viewer`). SI units, angles in rad. Errors a user can cause raise
 :class:`armrobot.errors.ArmrobotError` with a one-line message.
 """
 
@@ -23,7 +24,7 @@ __version__ = "0.1.0"
 _API = ("model", "model_names", "Subject", "ModelDescription", "Plant", "audit", "DofAudit", "inverse", "forward",
         "verify", "Verification", "bundled_trials", "build_fmu", "Controller", "PositionController", "Reference",
         "build_controller_fmu", "system_of", "system_with", "System", "ComponentSpec", "cosimulate",
-        "cosimulate_ssp", "write_ssp", "open_ssp")
+        "cosimulate_ssp", "write_ssp", "open_ssp", "view")
 __all__ = list(_API)
 
 

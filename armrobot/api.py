@@ -27,6 +27,9 @@ Co-simulation: :func:`build_fmu` and :func:`build_controller_fmu` make FMUs,
 :func:`cosimulate_ssp` runs an SSP file into a CSV file as the run goes
 (docs/cosimulation.md lists the SSP and FMI features the master supports).
 
+Reports: :func:`view` writes a model, a trial or a run's CSV as one self-contained HTML page
+(the linkage and the arm in 3-D, the plots on the same time cursor; :mod:`armrobot.viewer`).
+
 The command line (``armrobot …``) is a thin layer over these functions.
 """
 
@@ -64,7 +67,9 @@ __all__ = ["model", "model_names", "Subject", "ModelDescription", "Plant", "audi
            "verify", "Verification", "bundled_trials", "build_fmu", "Controller", "PositionController", "Reference",
            # co-simulation (armrobot.cosim): systems of FMUs and Python controllers wired by name, SSP files
            "build_controller_fmu", "system_of", "system_with", "System", "ComponentSpec", "cosimulate", "cosimulate_ssp",
-           "write_ssp", "open_ssp"]
+           "write_ssp", "open_ssp",
+           # the interactive 3-D replay report (armrobot.viewer)
+           "view"]
 
 Series = dict[str, np.ndarray]
 Start = tuple[dict[str, float], dict[str, float]]
@@ -232,19 +237,22 @@ def verify(paths: Iterable[str | Path] | None = None, model: str = "kinarm-exo",
 def cosimulate_ssp(path: str | Path, out: str | Path, stop_time: float | None = None, step: float | None = None,
                    ordering: str = "gauss-seidel", record: list[str] | None = None, retry_smaller: bool = False,
                    strict: bool = False, allow_python: Sequence[str] = (), force: bool = False,
-                   progress: bool = False) -> tuple[int, float, float, int]:
+                   progress: bool = False, report: str | Path | None = None) -> tuple[int, float, float, int]:
     """Co-simulate the SSP file `path` and write the recorded columns to the CSV file `out` as
     the run goes (a block of rows at a time; the file appears, whole, when the run has ended;
     an existing one needs `force`). A run whose CSV cannot fit on the disk is refused before
     its first step. `allow_python`: modules whose Python components the file may use (none
     otherwise: a file alone never runs code); `strict`: warnings (e.g. an unconnected input)
-    are errors. Returns the rows written, the first and last time (s) and the number of
-    recorded variables."""
+    are errors; `report`: also write the run's replay report there (:func:`view`'s page, the
+    plant drawn from the first armrobot plant FMU of the system). Returns the rows written, the
+    first and last time (s) and the number of recorded variables."""
     from armrobot.cosim.recording import CsvRecording
     from armrobot.errors import refuse_overwrite
 
     out = Path(out)
     refuse_overwrite(out, force)  # before the run: a refused file costs no simulation
+    if report is not None:
+        refuse_overwrite(report, force)
     names: list[str] = []
 
     def recording(columns, kinds):
@@ -254,4 +262,46 @@ def cosimulate_ssp(path: str | Path, out: str | Path, stop_time: float | None = 
     with open_ssp(path, allow_python) as system:
         rows, first, last = cosimulate(system, stop_time, step, ordering, record, retry_smaller, progress,
                                        strict=strict, recording=recording)
+        plant = cosim_plant(system) if report is not None else None  # while the system's FMUs are unpacked
+    if report is not None:
+        from armrobot import viewer
+
+        name, desc, side = plant or (None, None, None)
+        viewer.report_of_cosim(out, desc, report, name, side, force)
     return rows, first, last, len(names)
+
+
+def view(target: str | Path | ModelDescription, trial: str | Path | None = None, run: str | Path | None = None,
+         out: str | Path = "view.html", force: bool = False, side: str = "right",
+         cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> Path:
+    """Write the interactive replay report of a model (a bundled name, a description ``.json`` or a
+    :class:`ModelDescription`; `side` for a name or file) to `out` (.html; kept unless `force`): the
+    linkage and the arm in 3-D and the plots on one time cursor (play / pause, slider, speed), in
+    one HTML file that needs no server and no network (:mod:`armrobot.viewer`).
+
+    Alone: the model at its neutral pose. With `trial` (.c3d, .csv, .mot, .sto): animated through
+    the recording, with the model's inverse → forward round trip beside it (recorded against
+    simulated joint angles and torques, the residuals; with the arm, the interaction force). With
+    `run` (a CSV of ``forward``, ``inverse`` or ``cosim``): animated through the run, compared with
+    `trial` when both are given. Returns `out`."""
+    from armrobot import viewer
+
+    desc = target if isinstance(target, ModelDescription) else model(target, side)
+    return viewer.view(desc, trial, run, out, force, cutoff_hz)
+
+
+def cosim_plant(system: System) -> tuple[str, ModelDescription, str | None] | None:
+    """The plant of a co-simulated `system` for its report: (component name, the description its
+    FMU embeds, the side its parameters set or None), of the first FMU component built by
+    armrobot's build-fmu; None when it has none (the report then holds the plots alone)."""
+    from armrobot.cosim.system import FMU
+    from armrobot.errors import ArmrobotError
+    from armrobot.viewer.runs import fmu_description
+
+    for spec in system.components:
+        if spec.kind == FMU:
+            try:
+                return spec.name, fmu_description(spec.source), spec.parameters.get("side")
+            except ArmrobotError:
+                continue
+    return None
