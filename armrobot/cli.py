@@ -283,7 +283,7 @@ def _subject_options(args) -> list[str]:
 
 
 def cmd_build_fmu(args) -> int:
-    from armrobot.fmu.builder import arm_line, build_arm, build_fmu, plant_inside
+    from armrobot.fmu.builder import arm_line, build_arm, build_fmu, plant_inside, runtime_of
 
     arm, built = args.arm, build_arm(args.model, args.arm)
     if args.passive_moments:  # the other commands' way of asking for the relaxed arm
@@ -302,12 +302,27 @@ def cmd_build_fmu(args) -> int:
         raise ArmrobotError(f"build-fmu: {given[0]} is a subject option, and {args.model} is the robot alone: use "
                             f"--model {robot}+arm or --arm passive|active")
     path = build_fmu(args.model, args.out, args.side, arm, args.fmi, args.params, args.force,
-                     _subject(args) if built in ("passive", "active") else None, args.plant)
+                     _subject(args) if built in ("passive", "active") else None, args.plant, _platforms(args),
+                     args.runtime)
     _note_changes(args.params, args.model)
     print(f"wrote {path} (FMI {args.fmi}.0 co-simulation, {args.model}, {args.side}, "
           f"arm: {arm_line(args.model, arm, path)})")
     print(plant_inside(path))
+    print(runtime_of(path))
     return 0
+
+
+def _platforms_option(s) -> None:
+    s.add_argument("--platforms", default="all",
+                   help="the binaries the FMU holds: all (default: Linux, Windows and macOS, x86-64 and arm64 as "
+                        "the FMI version names them; cross-compiled with Zig), host (this machine's only: a C "
+                        "compiler is enough) or a comma-separated list of x86_64-linux, aarch64-linux, "
+                        "x86_64-windows, x86_64-darwin, aarch64-darwin; the C sources always go along")
+
+
+def _platforms(args):
+    """--platforms: 'all', 'host' or a comma-separated list of platform names."""
+    return args.platforms if args.platforms in ("all", "host") else args.platforms.split(",")
 
 
 def cmd_draw(args) -> int:
@@ -474,7 +489,7 @@ def cmd_build_controller_fmu(args) -> int:
     from armrobot.fmu.controllers import build_controller_fmu
 
     controller = controller_of(args)
-    path = build_controller_fmu(controller, args.out, args.fmi, args.force)
+    path = build_controller_fmu(controller, args.out, args.fmi, args.force, _platforms(args))
     print(f"wrote {path} (FMI {args.fmi}.0 co-simulation, {args.kind}: inputs {', '.join(controller.inputs) or '-'}; "
           f"outputs {', '.join(controller.outputs)})")
     return 0
@@ -565,6 +580,7 @@ def _cosim_parsers(sub) -> None:
     s = sub.add_parser("build-controller-fmu", help="build a controller FMU (C, FMI 2.0 / 3.0 co-simulation)")
     s.add_argument("kind", choices=("pd", "torque-replay", "passive", "share", "assist-as-needed"))
     s.add_argument("--fmi", type=int, choices=(2, 3), default=2)
+    _platforms_option(s)
     ref = s.add_argument_group("reference (pd, assist-as-needed)")
     ref.add_argument("--trial", type=Path, help="track a trial's recorded angles and rates")
     ref.add_argument("--feedforward", type=Path, help="pd: torques of `armrobot inverse` (CSV) as feedforward")
@@ -744,6 +760,12 @@ def parser() -> argparse.ArgumentParser:
                         "moments; ROBOT+arm) or active (arm torque inputs); a description file decides it itself")
     s.add_argument("--fmi", type=int, choices=(2, 3), default=2)
     plant_choice(s)
+    _platforms_option(s)
+    s.add_argument("--runtime", choices=("c", "python"),
+                   help="c: a standalone FMU in plain C, which needs nothing on the importing machine (the default "
+                        "wherever the reduced plant's check passes); python: hosted by armrobot's Python (the full "
+                        "plant, --plant full, always is), which needs a Python with armrobot's dependencies (exudyn, "
+                        "numpy, scipy, jsonschema) on the importing machine, Linux x86-64 only")
     _output(s, "the .fmu file")
     s.set_defaults(func=cmd_build_fmu)
 

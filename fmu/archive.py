@@ -86,7 +86,10 @@ def write(out: Path, entries: dict[str, bytes | str]) -> Path:
     """The FMU archive `out` of `entries` (path in the archive -> content), written whole or not at all."""
     with atomic_write(out) as partial, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:
         for name, data in entries.items():
-            fmu.writestr(name, data)
+            info = zipfile.ZipInfo(name, date_time=(2026, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = (0o755 if name.startswith("binaries/") else 0o644) << 16  # as a tool unpacks them
+            fmu.writestr(info, data)
     return out
 
 

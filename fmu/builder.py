@@ -200,8 +200,8 @@ def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None 
     entries: dict[str, bytes | str] = {}
     if reduced is not None and runtime != "python":
         try:
-            entries[f"resources/{MODEL_FILE}"] = model_data(build | {"runtime": "c"}, value_references(build),
-                                                             embedded, reduced.equations.to_dict())
+            entries[f"resources/{MODEL_FILE}"] = model_data(build, value_references(build), embedded,
+                                                             reduced.equations.to_dict())
         except NotStandalone as err:
             if runtime == "c":
                 raise ArmrobotError(f"build-fmu: no standalone FMU of {desc.label}: {err}") from None
@@ -218,10 +218,10 @@ def build_fmu(model: str, out: str | Path, side: str = "right", arm: str | None 
         package = f"armrobot_{token.hex[:12]}"
         entries[f"resources/{CONFIG_FILE}"] = (f"module={package}.fmu.slave\n"
                                               f"libpython={_libpython()}\nhome={sys.base_prefix}\n")
-        if reduced is not None:
-            entries[f"resources/{REDUCED_FILE}"] = reduced.equations.dumps()
         for name, code in _runtime(package):
             entries[f"resources/{package}/{name}"] = code
+    if reduced is not None:  # the equations checked here (the standalone binary has them in its model data)
+        entries[f"resources/{REDUCED_FILE}"] = reduced.equations.dumps()
     sources = archive.source_files(files) if build["runtime"] == "c" else []
     entries["modelDescription.xml"] = model_description(build, identifier, sources)
     entries[f"resources/{BUILD_FILE}"] = json.dumps(build, indent=1)

@@ -122,8 +122,9 @@ def compile_library(p: Platform, sources: list[Path], includes: list[Path], name
     `libraries` on Linux (macOS and Windows have them in their C runtime); `name` only names it
     in messages. Cached (see the module docstring)."""
     command = _compiler(p)
-    link = ["-shared"] + (["-fPIC", "-Wl,--no-undefined"] + [f"-l{x}" for x in libraries] if p.suffix == ".so"
-                          else [])
+    # stripped, and named as no path of this machine (a dylib records its install name)
+    link = ["-shared", "-s"] + (["-fPIC", "-Wl,--no-undefined"] + [f"-l{x}" for x in libraries] if p.suffix == ".so"
+                                else ["-Wl,-install_name,@rpath/armrobot.dylib"] if p.suffix == ".dylib" else [])
     flags = FLAGS + [f"-I{i}" for i in includes]
     key = hashlib.sha256()  # of what the binary is made of: not of where the files lie
     for part in (p.name, " ".join(command[:1] + command[2:]), _identity(tuple(command)), " ".join(FLAGS + link)):

@@ -15,7 +15,7 @@ h0 ± δ and m0 (+ Δ); :func:`model_data` checks them at two fresh subjects aga
 derived there and refuses (:class:`NotStandalone`) a model they do not reproduce.
 
 Layout, all little-endian: ``ARMPLANT``, u32 format (1), u32 count of float64 values,
-u32 count of string bytes, u32 0; the values; the strings, each NUL-terminated, referred to
+u32 count of string bytes, u32 FNV-1a checksum of what follows the header; the values; the strings, each NUL-terminated, referred to
 by their index. The values: token, robot, arm, source file (strings); fixed structure (a
 description file's FMU: side and subject fixed), has a subject; the built side (0 right,
 1 left), stature (m), mass (kg); the statures allowed (m, low, high); the internal step
@@ -60,8 +60,10 @@ ROLES = {"side": 1, "robot.shoulder.phi_start": 2, "robot.elbow.phi_start": 3, "
          "robot.motor2.friction.coulomb": 10, "solver.step_size": 11, "solver.assembly_tolerance": 12,
          "arm.subject.height": 13, "arm.subject.mass": 14}
 CAUSALITIES, TYPES = ("input", "output", "parameter"), ("real", "boolean", "string")
-HEIGHT_STEP, MASS_STEP = 0.1, 10.0  # m, kg: the subjects the coefficients are derived from (about the built one)
-MATCH = 1e-9  # relative agreement of the coefficients with a plant derived at a fresh subject
+HEIGHT_STEP, MASS_STEP = 0.25, 10.0  # m, kg: the subjects the coefficients are derived from (about the built one)
+# agreement of the coefficients with a plant derived at a fresh subject: relative, and absolute (rad, m, kg, kg·m²)
+# for numbers that are zero but for the derivation's rounding noise
+MATCH, NOISE_FLOOR = 1e-9, 1e-12
 ANGLES = ("L1Ang", "L2Ang")
 
 
@@ -187,20 +189,24 @@ def height_range(build: dict, embedded: dict) -> tuple[float, float]:
     return edge(h0, 1.0), edge(h0, min(2.5, LIMITS["height"] - 1e-9))
 
 
-def _subject_terms(build: dict, embedded: dict, side: str, references, base: list[float], heights) -> list[np.ndarray]:
-    """The side's vector's terms in the subject (see the module docstring), checked at two fresh subjects."""
+def _subject_terms(build: dict, embedded: dict, side: str, references, base: list[float],
+                   heights: tuple[float, float]) -> tuple[list[np.ndarray], tuple[float, float]]:
+    """The side's vector's terms in the subject (see the module docstring), checked at fresh subjects
+    near the built one and at the ends of the statures allowed, and those statures: `heights`
+    narrowed to where the reduced plant is exact."""
     subject = built_subject(build)
     h0, m0 = subject.height, subject.mass
+
+    def vector(h: float, m: float) -> list[float]:
+        return _side_vector(description_for(build, embedded, side, h, m), references)[0]
+
+    heights = tuple(_exact_end(vector, h0, end, m0) for end in heights)
     low, high = heights
     dh = min(HEIGHT_STEP, 0.9 * (h0 - low), 0.9 * (high - h0))
     dm = MASS_STEP if m0 + MASS_STEP <= 250.0 else -MASS_STEP
     if not dh > 1e-3:
         raise NotStandalone(f"{build['robot']}: the subject's stature {h0} m leaves no room to vary it "
                             f"(allowed [{low:.4g}, {high:.4g}] m)")
-
-    def vector(h: float, m: float) -> list[float]:
-        return _side_vector(description_for(build, embedded, side, h, m), references)[0]
-
     samples = {(0.0, 0.0): base}
     for a in (-dh, 0.0, dh):
         for b in (0.0, dm):
@@ -209,27 +215,62 @@ def _subject_terms(build: dict, embedded: dict, side: str, references, base: lis
     if len({len(v) for v in samples.values()}) != 1:
         raise NotStandalone(f"{build['robot']}: the reduced plant's structure changes with the subject")
     terms = _polynomial(samples, dh, dm)
-    for a, b in ((0.55 * dh, -0.7 * dm), (-0.35 * dh, 1.6 * dm)):
+    for a, b in ((0.55 * dh, -0.7 * dm), (-0.35 * dh, 1.6 * dm), (low - h0, 0.5 * dm), (high - h0, -dm)):
         fresh = np.array(vector(h0 + a, m0 + b))
         got = evaluate(terms, a, b)
-        error = np.abs(got - fresh) - (MATCH * np.abs(fresh) + 1e-13)
-        if fresh.shape != got.shape or np.any(error > 0):
+        error = np.abs(got - fresh) - (MATCH * np.abs(fresh) + NOISE_FLOOR) if fresh.shape == got.shape else np.ones(1)
+        if np.any(error > 0):
             k = int(np.argmax(error))
             raise NotStandalone(f"{build['robot']}: the arm's dependence on the subject is not the polynomial "
                                 f"this FMU holds (value {k}: {got[k]!r} against {fresh[k]!r} at "
                                 f"{h0 + a:.4g} m, {m0 + b:.4g} kg)")
-    return terms
+    return terms, heights
+
+
+def _exact_end(vector, h0: float, end: float, mass: float) -> float:
+    """`end` if the reduced plant is exact there, else the stature between h0 and it where it stops
+    being so (bisection)."""
+    def exact(h: float) -> bool:
+        try:
+            vector(h, mass)
+            return True
+        except NotStandalone:
+            return False
+
+    if exact(end):
+        return end
+    inside = h0
+    for _ in range(30):
+        middle = 0.5 * (inside + end)
+        inside, end = (middle, end) if exact(middle) else (inside, middle)
+    return inside
 
 
 def model_data(build: dict, references: dict[int, Variable], embedded: dict, equations: dict) -> bytes:
     """resources/armrobot_plant.bin of an FMU built with `build` (its variables `references`, its
     embedded description `embedded` and the reduced equations checked at build time
-    `equations`); NotStandalone if the C unit cannot hold it."""
+    `equations`); NotStandalone if the C unit cannot hold it. With an arm, `build` gains the
+    statures allowed (``subject_heights``)."""
     strings = _Strings()
     arm = build["arm"] != "none"
-    fixed = build["robot"] == build.get("source_file")  # a description file: side and subject fixed
+    fixed = bool(build.get("source_file"))  # a description file: side and subject fixed
     subject = built_subject(build)
-    heights = height_range(build, embedded) if arm and not fixed else (subject.height, subject.height)
+    heights = tuple(build.get("subject_heights") or (subject.height, subject.height))
+    sides = []
+    for side in SIDES:
+        if fixed and side != build["side"]:
+            sides.append(None)
+            continue
+        built = side == build["side"]
+        desc = description_for(build, embedded, side, subject.height if arm else None, subject.mass if arm else None,
+                               checked=True)
+        part = _side_vector(desc, references, ReducedEquations.from_dict(equations) if built else None)
+        terms = []
+        if arm and not fixed:
+            terms, heights = _subject_terms(build, embedded, side, references, part[0], heights)
+        sides.append((part, terms))
+    if arm and not fixed:
+        build["subject_heights"] = list(heights)
     values: list[float] = [strings(build["token"]), strings(build["robot"]), strings(build["arm"]),
                            strings(build.get("source_file") or ""), float(fixed), float(arm),
                            float(SIDES.index(build["side"])), subject.height if arm else 0.0,
@@ -243,16 +284,11 @@ def model_data(build: dict, references: dict[int, Variable], embedded: dict, equ
         values += [vr, strings(v.name), strings(v.unit), CAUSALITIES.index(v.causality), TYPES.index(v.kind),
                    float(v.tunable), role, start, float(v.low is not None),
                    0.0 if v.low is None else float(v.low), 0.0 if v.high is None else float(v.high)]
-    for side in SIDES:
-        if fixed and side != build["side"]:
+    for entry in sides:
+        if entry is None:
             values.append(0.0)
             continue
-        built = side == build["side"]
-        desc = description_for(build, embedded, side, subject.height if arm else None, subject.mass if arm else None,
-                               checked=True)
-        vector, label, theta, ranged, at, end, size = _side_vector(
-            desc, references, ReducedEquations.from_dict(equations) if built else None)
-        terms = _subject_terms(build, embedded, side, references, vector, heights) if arm and not fixed else []
+        (vector, label, theta, ranged, at, end, size), terms = entry
         values += [1.0, strings(label)]
         for name, rotation in theta:
             values += [strings(name), float(rotation)]
@@ -265,6 +301,13 @@ def model_data(build: dict, references: dict[int, Variable], embedded: dict, equ
             values += t.tolist()
     if not all(map(math.isfinite, values)):
         raise NotStandalone("the model data hold a number that is not finite")
-    text = strings.bytes()
-    return b"ARMPLANT" + struct.pack("<4I", FORMAT, len(values), len(text), 0) + struct.pack(
-        f"<{len(values)}d", *values) + text
+    body = struct.pack(f"<{len(values)}d", *values) + strings.bytes()
+    return b"ARMPLANT" + struct.pack("<4I", FORMAT, len(values), len(body) - 8 * len(values), checksum(body)) + body
+
+
+def checksum(data: bytes) -> int:
+    """The header's 32-bit FNV-1a checksum of everything after the header (model.c checks it)."""
+    h = 2166136261
+    for b in data:
+        h = ((h ^ b) * 16777619) & 0xFFFFFFFF
+    return h

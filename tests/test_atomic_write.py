@@ -9,7 +9,6 @@ import pytest
 
 from armrobot.controllers.torques import Passive
 from armrobot.errors import atomic_write
-from armrobot.fmu import controllers
 from armrobot.fmu.controllers import build_controller_fmu
 
 USERS = b"the user's own file"
@@ -42,17 +41,24 @@ def test_a_complete_write_replaces_the_file_with_the_users_umask(umask, mode, tm
 
 
 def test_a_controller_fmu_that_fails_half_written_keeps_the_users_fmu(tmp_path, monkeypatch):
+    import zipfile
+
     out = tmp_path / "passive.fmu"
     out.write_bytes(USERS)
-    sizes = []
+    sizes, written = [], []
+    writestr = zipfile.ZipFile.writestr
 
-    def failing(identifier, sources):  # the last member of an FMI 3 controller FMU: the binary is written
-        sizes.extend(p.stat().st_size for p in tmp_path.glob(".passive.fmu.*"))
-        raise OSError("disk full")
+    def failing(self, info, data, *args, **kwargs):  # the disk fills after a few members (the binary among them)
+        written.append(info)
+        if len(written) == 4:
+            self.fp.flush()
+            sizes.extend(p.stat().st_size for p in tmp_path.glob(".passive.fmu.*"))
+            raise OSError("disk full")
+        return writestr(self, info, data, *args, **kwargs)
 
-    monkeypatch.setattr(controllers, "build_description", failing)
+    monkeypatch.setattr(zipfile.ZipFile, "writestr", failing)
     with pytest.raises(OSError, match="disk full"):
-        build_controller_fmu(Passive(), out, fmi=3, force=True)
+        build_controller_fmu(Passive(), out, fmi=3, force=True, platforms="host")
     assert len(sizes) == 1 and sizes[0] > 1000  # a temporary beside the FMU, half written
     assert out.read_bytes() == USERS
     assert sorted(p.name for p in tmp_path.iterdir()) == ["passive.fmu"]

@@ -24,7 +24,8 @@ from armrobot.controllers.torques import Passive, Share, TorqueReplay
 from armrobot.cosim.master import simulate
 from armrobot.cosim.system import FMU, PYTHON, ComponentSpec, Connection, System
 from armrobot.errors import ArmrobotError
-from armrobot.fmu.controllers import build_controller_fmu, fmi_headers
+from armrobot.fmu.archive import fmi_headers
+from armrobot.fmu.controllers import build_controller_fmu
 
 STOP, H = 0.4, 0.001
 

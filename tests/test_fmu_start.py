@@ -1,5 +1,7 @@
-"""Starting a plant FMU: its embedded description skips the schema check only while it is the
-copy the build validated (its hash recorded in the build); an edited copy is checked again."""
+"""Starting a Python-hosted plant FMU: its embedded description skips the schema check only while
+it is the copy the build validated (its hash recorded in the build); an edited copy is checked
+again. (The standalone FMU reads its model data only, whose checksum its binary checks:
+tests/test_standalone_model_data.py.)"""
 
 from __future__ import annotations
 
@@ -18,7 +20,8 @@ from .test_fmu import Instance
 
 @pytest.fixture(scope="module")
 def fmu(tmp_path_factory):
-    return build_fmu("kinarm-exo-4link", tmp_path_factory.mktemp("start") / "plant.fmu")
+    return build_fmu("kinarm-exo-4link", tmp_path_factory.mktemp("start") / "plant.fmu", platforms="host",
+                     runtime="python")
 
 
 def test_the_unchanged_embedded_description_is_trusted_and_an_edited_one_is_checked(fmu, tmp_path, capfd):

@@ -251,6 +251,15 @@ Model *model_read(const char *folder, char *why, size_t why_size)
         free(m);
         return NULL;
     }
+    uint32_t sum = 2166136261u; /* FNV-1a of everything after the header (armrobot.fmu.standalone.checksum) */
+    for (size_t i = HEADER; i < size; ++i)
+        sum = (sum ^ bytes[i]) * 16777619u;
+    if (sum != u32(bytes + 20)) {
+        snprintf(why, why_size, "%s/%s is damaged (its checksum does not match)", folder, MODEL_FILE);
+        free(bytes);
+        free(m);
+        return NULL;
+    }
     m->file = bytes;
     /* HEADER is a multiple of 8 and malloc aligns: the values can be read in place (little-endian) */
     Reader r = {(const double *)(bytes + HEADER), n_values, 0, NULL, 0, why, why_size, 0};
