@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from setuptools import setup
+from setuptools import Extension, setup
 
 ROOT = Path(__file__).resolve().parent
 NOT_PACKAGES = {"tests"}                     # top-level folders with an __init__.py that do not ship
@@ -50,7 +50,15 @@ def package_data(packages: dict[str, str], root: Path = ROOT) -> dict[str, list[
     return data
 
 
+# The C plant for in-process work (armrobot.plant.c_plant loads it with ctypes; it is no Python
+# module): bit for bit as Python's RK4, so no fused multiply-add and sin/cos called as written.
+REDUCED_C = Extension("armrobot.plant._reduced_c", ["plant/native/reduced.c", "plant/native/library.c"],
+                      depends=["plant/native/reduced.h"],
+                      extra_compile_args=["-std=c11", "-O2", "-ffp-contract=off", "-fno-builtin-sin", "-fno-builtin-cos"])
+
+
 if __name__ == "__main__":
     PACKAGES = package_folders()
     setup(packages=list(PACKAGES), package_dir=PACKAGES, package_data=package_data(PACKAGES),
-          include_package_data=False)  # package_data above is the whole rule; the sdist's file list adds nothing
+          include_package_data=False,  # package_data above is the whole rule; the sdist's file list adds nothing
+          ext_modules=[REDUCED_C])

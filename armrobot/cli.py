@@ -507,16 +507,16 @@ def _cosim_warnings(command):
 
     from armrobot.cosim.system import CosimWarning
 
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", CosimWarning)
-        try:
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", CosimWarning)
             return command()
-        finally:
-            for w in caught:
-                if issubclass(w.category, CosimWarning):
-                    print(f"armrobot: warning: {w.message}", file=sys.stderr)
-                else:
-                    warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    finally:  # out of the recording: a warning shown in it would be recorded again, and shown, forever
+        for w in caught:
+            if issubclass(w.category, CosimWarning):
+                print(f"armrobot: warning: {w.message}", file=sys.stderr)
+            else:
+                warnings.showwarning(w.message, w.category, w.filename, w.lineno)
 
 
 def cmd_system(args) -> int:

@@ -12,8 +12,10 @@ from armrobot.errors import TrialError, write_file
 from .trial import Trial, numeric_rows
 
 
-def read(path: str | Path, side: str = "right") -> Trial:
-    """Read a CSV trial; malformed files raise a TrialError naming the file and the problem."""
+def read(path: str | Path, side: str = "right", numeric_only: bool = False) -> Trial:
+    """Read a CSV trial; malformed files raise a TrialError naming the file and the problem.
+    `numeric_only`: columns that are not all numbers (a co-simulation's strings, binaries) are
+    left out instead of refused."""
     path = Path(path)
     try:
         with path.open(newline="") as f:
@@ -29,10 +31,24 @@ def read(path: str | Path, side: str = "right") -> Trial:
         raise TrialError(f"{path}: no 'time' column in the header {header}")
     if len(set(header)) != len(header):
         raise TrialError(f"{path}: duplicate column names in the header")
-    table = numeric_rows(path, ((k, row) for k, row in enumerate(rows[1:], start=2) if row), len(header))
+    body = [(k, row) for k, row in enumerate(rows[1:], start=2) if row]
+    if numeric_only:
+        keep = [i for i, h in enumerate(header) if h == "time" or all(_is_number(row[i]) for _, row in body
+                                                                       if i < len(row))]
+        header = [header[i] for i in keep]
+        body = [(k, [row[i] for i in keep if i < len(row)]) for k, row in body]
+    table = numeric_rows(path, body, len(header))
     columns = {h: table[:, i] for i, h in enumerate(header)}
     time = columns.pop("time")
     return Trial(time, columns, str(path), side)
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return False
 
 
 def write(path: str | Path, columns: dict[str, np.ndarray], force: bool = False) -> None:

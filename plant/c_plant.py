@@ -24,8 +24,10 @@ doubles) in sections:
   2 slide), axis (3), coordinate row, mass, centre of mass (3), inertia (6);
 - POSITIONS: count, then per position output id, element, point (3), direction (3),
   element it is relative to (-1: ground);
-- WRENCH: 0, or 1 then the weld's element, its frame_a origin (3), the six output ids
-  (force x y z, torque x y z; -1 for one not wanted) and the six moving path elements.
+- WRENCH: 0, or 1 then the weld's element, its frame_a origin (3) and rotation (9, row-major),
+  the six output ids (force x y z, torque x y z; -1 for one not wanted), the six free
+  moving path elements, then the count and the elements of every moving element on the path
+  (locked ones too: inverse dynamics gives what acts at each of their joints).
 
 The weld wrench comes from the arm side's inverse dynamics when that side is a tree
 hanging from ground that only the weld closes, with exactly six free coordinates on the
@@ -35,11 +37,18 @@ wrench components.
 
 from __future__ import annotations
 
+import ctypes
+import functools
+import importlib.machinery
 import struct
+import warnings
+import weakref
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
+from armrobot.errors import ArmrobotError
 from armrobot.models.forces import JointFriction
 from armrobot.models.interfaces import GROUND
 from armrobot.models.joints import ROTATION
@@ -48,7 +57,7 @@ from .control import affine_variables
 from .reduced_plant import ReducedStepper
 from .system import joint_order
 
-VERSION = 1
+VERSION = 2
 # record codes, as plant/native/reduced.c's FORCE_* and MOTION_* (the blob carries them as doubles)
 FRICTION, PASSIVE = 0, 1
 FIXED, TURN, SLIDE = 0, 1, 2
@@ -97,9 +106,9 @@ class _Element:
 class Tree:
     """The bodies some outputs need, flattened into elementary frames (parents first).
 
-    Each tree joint becomes its parent frame (fixed), one element per coordinate (a rotation
-    about, or a translation along, its axis in the frame moved so far) and the child frame's
-    inverse (fixed), whose frame is the child body's; as
+    Each tree joint becomes one element per coordinate (a rotation about, or a translation
+    along, its axis in the frame moved so far; the first one after the joint's parent frame)
+    and the child frame's inverse (fixed), whose frame is the child body's; as
     :func:`armrobot.models.kinematics.body_poses` composes them.
     """
 
@@ -113,12 +122,18 @@ class Tree:
             if joint.child not in needed:
                 continue
             parent = -1 if joint.parent == GROUND else self.body[joint.parent]
-            parent = self._add(_Element(parent, joint.parent_frame.R, joint.parent_frame.p))
+            # the parent frame is the first coordinate's fixed transform (a joint without one: its own
+            # element); the others move from where the last one left (identity, no offset): composing
+            # with an identity is exact, so the poses are those of one element per transform
+            fixed = (joint.parent_frame.R, joint.parent_frame.p)
+            if not joint.coordinates:
+                parent = self._add(_Element(parent, *fixed))
             for c in joint.coordinates:
                 motion = TURN if c.kind == ROTATION else SLIDE
                 axis = np.asarray(c.axis, dtype=float)
                 axis = tuple(map(float, axis / np.linalg.norm(axis)))
-                parent = self._add(_Element(parent, np.eye(3), np.zeros(3), motion, axis, plant.index[c.name]))
+                parent = self._add(_Element(parent, *fixed, motion, axis, plant.index[c.name]))
+                fixed = (np.eye(3), np.zeros(3))
             Rc, pc = joint.child_frame.R, joint.child_frame.p
             body = by_name[joint.child]
             element = _Element(parent, Rc.T, -Rc.T @ pc)
@@ -247,10 +262,17 @@ def _tree(plant, channels: Channels) -> list[float]:
     path = _wrench_path(plant, tree, weld[0]) if weld is not None else []
     if len(path) == 6:
         w = weld[0]
-        out += [1, tree.body[w.body_a], *w.frame_a.p, *channels.wrench, *path]
+        joints = _joint_elements(tree, w)
+        out += [1, tree.body[w.body_a], *w.frame_a.p, *np.asarray(w.frame_a.R, dtype=float).reshape(9),
+                *channels.wrench, *path, len(joints), *joints]
     else:
         out += [0]
     return out
+
+
+def _joint_elements(tree: "Tree", weld) -> list[int]:
+    """Every moving element from ground to the weld's body_a (locked ones too)."""
+    return [k for k in tree.path(weld.body_a) if tree.elements[k].motion != FIXED]
 
 
 def pack(stepper: ReducedStepper, channels: Channels, time: float = 0.0, state=(0.0, 0.0, 0.0, 0.0),
@@ -291,3 +313,104 @@ def friction_record(stepper: ReducedStepper, friction: JointFriction) -> list[fl
 def _doubles(values: list[float]) -> bytes:
     """`values` as the blob's float64s (little-endian)."""
     return struct.pack(f"<{len(values)}d", *values)
+
+
+# -- the binding: the C plant in this process ------------------------------------------------------
+LIBRARY = "_reduced_c"  # built by pip install (setup.py) from plant/native/reduced.c
+WELD = "interaction"  # the hand's weld of an arm model, whose wrench inverse dynamics gives
+
+
+class StepOutcome(ctypes.Structure):
+    """plant/native/reduced.h's StepOutcome."""
+
+    _fields_ = [("kind", ctypes.c_int), ("index", ctypes.c_size_t), ("value", ctypes.c_double),
+                ("time", ctypes.c_double), ("steps", ctypes.c_double)]
+
+
+STEP_DONE, STEP_RANGE, STEP_DIVERGED, STEP_TOO_MANY = range(4)
+_DOUBLES = ctypes.POINTER(ctypes.c_double)
+
+
+@functools.lru_cache(maxsize=1)
+def library() -> ctypes.CDLL | None:
+    """The C plant's shared library, or None (with a warning, once) if armrobot was installed without it."""
+    folder = Path(__file__).resolve().parent
+    found = [p for suffix in importlib.machinery.EXTENSION_SUFFIXES for p in folder.glob(LIBRARY + suffix)]
+    if not found:
+        warnings.warn(f"armrobot's C plant ({LIBRARY}) is not built in {folder}: the reduced plant runs in Python "
+                      "(reinstall armrobot with a C compiler: pip install .)", RuntimeWarning, stacklevel=2)
+        return None
+    lib = ctypes.CDLL(str(found[0]))
+    lib.reduced_load.restype = ctypes.c_void_p
+    lib.reduced_load.argtypes = [ctypes.c_char_p, ctypes.c_size_t, ctypes.c_char_p, ctypes.c_size_t]
+    lib.reduced_free.argtypes = [ctypes.c_void_p]
+    lib.reduced_forward.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double, ctypes.c_double, _DOUBLES,
+                                    _DOUBLES, _DOUBLES, ctypes.POINTER(StepOutcome)]
+    lib.reduced_inverse.argtypes = [ctypes.c_void_p, ctypes.c_size_t, _DOUBLES, _DOUBLES, _DOUBLES, _DOUBLES,
+                                    _DOUBLES, _DOUBLES, _DOUBLES]
+    lib.reduced_joint_count.restype = ctypes.c_size_t
+    lib.reduced_joint_count.argtypes = [ctypes.c_void_p]
+    return lib
+
+
+def _pointer(a: np.ndarray | None):
+    return None if a is None else a.ctypes.data_as(_DOUBLES)
+
+
+class CPlant:
+    """The C implementation of a reduced plant, in this process: forward steps and inverse dynamics.
+
+    Its inputs are the description's actuators in order (generalised loads, N·m or N); with the
+    arm's weld (:data:`WELD`), inverse dynamics also gives the weld's wrench, frame_a's rotation
+    and what acts at each joint of the arm's path (:attr:`joints`: coordinate names).
+    """
+
+    def __init__(self, stepper: ReducedStepper, lib: ctypes.CDLL):
+        plant = stepper.plant
+        desc = plant.description
+        self.actuators = [a.name for a in desc.actuators]
+        weld = WELD if any(c.name == WELD and c.type == "weld" for c in desc.constraints) else None
+        wanted = tuple(range(1001, 1007)) if weld and wrench_in_c(plant, weld) else (NONE,) * 6
+        channels = Channels(inputs=[(k + 1, a, 1.0) for k, a in enumerate(self.actuators)],
+                            weld=weld if wanted[0] != NONE else None, wrench=wanted)
+        blob = pack(stepper, channels)
+        why = ctypes.create_string_buffer(512)
+        self._lib = lib
+        self._handle = lib.reduced_load(blob, len(blob), why, len(why))
+        if not self._handle:
+            raise ArmrobotError(f"{desc.label}: the C plant refused its data: {why.value.decode()}")
+        self._finalizer = weakref.finalize(self, lib.reduced_free, self._handle)
+        self.has_wrench = wanted[0] != NONE
+        self.joints = []
+        if self.has_wrench:
+            tree = Tree(plant, _weld_side(plant, weld)[1], _weld_side(plant, weld)[1])
+            w = _weld_side(plant, weld)[0]
+            self.joints = [plant.coordinates[tree.elements[k].row].name for k in _joint_elements(tree, w)]
+            assert len(self.joints) == lib.reduced_joint_count(self._handle)
+
+    def forward(self, x0, h: float, t0: float, ends: np.ndarray, middles: np.ndarray
+                ) -> tuple[np.ndarray, StepOutcome]:
+        """RK4 steps of `h` (s) from state x0 at t0 with the reduced loads at each step's ends
+        ((steps+1) × 2) and middles (steps × 2): the states ((steps+1) × 4) and how it ended."""
+        steps = len(middles)
+        X = np.empty((steps + 1, 4))
+        X[0] = x0
+        ends, middles = np.ascontiguousarray(ends, dtype=float), np.ascontiguousarray(middles, dtype=float)
+        outcome = StepOutcome()
+        self._lib.reduced_forward(self._handle, steps, h, t0, _pointer(ends), _pointer(middles), _pointer(X),
+                                  ctypes.byref(outcome))
+        return X, outcome
+
+    def inverse(self, x: np.ndarray, a: np.ndarray, applied: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """Inverse dynamics at states x (n × 4) with θ'' = a (n × 2) and the actuators' applied loads
+        (n × actuators, or None: none): ``u`` the reduced load the others must give (n × 2) and, with
+        the weld, ``wrench`` (n × 6), ``frame`` (n × 3 × 3) and ``joints`` (n × len(joints))."""
+        n = len(x)
+        x, a = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(a, dtype=float)
+        applied = None if applied is None else np.ascontiguousarray(applied, dtype=float)
+        out = {"u": np.empty((n, 2))}
+        if self.has_wrench:
+            out |= {"wrench": np.empty((n, 6)), "frame": np.empty((n, 3, 3)), "joints": np.empty((n, len(self.joints)))}
+        self._lib.reduced_inverse(self._handle, n, _pointer(x), _pointer(a), _pointer(applied), _pointer(out["u"]),
+                                  *(_pointer(out.get(k)) for k in ("wrench", "frame", "joints")))
+        return out

@@ -104,6 +104,26 @@ def prescribed_motion(plant: Plant, times: np.ndarray, values: dict[str, np.ndar
     names = list(values)
     assembler = Assembler(plant, names)
     times = np.asarray(times, dtype=float)
+    P, Pd, Pdd = prescribed_series(plant, times, values, rates, accelerations, cutoff_hz)
+    N = times.size
+    q, v, a = np.zeros((N, plant.n)), np.zeros((N, plant.n)), np.zeros((N, plant.n))
+    guess = None
+    for i in range(N):
+        q[i], _ = assembler.positions(P[i], guess)
+        v[i] = assembler.velocities(q[i], Pd[i])
+        a[i] = assembler.accelerations(q[i], v[i], Pdd[i])
+        # Continuation: a first-order prediction of the next sample is the next initial guess.
+        guess = q[i] + v[i] * (times[i + 1] - times[i]) if i + 1 < N else None
+    check_ranges(plant, times, q, "prescribed motion")
+    return Motion(times, q, v, a)
+
+
+def prescribed_series(plant: Plant, times: np.ndarray, values: dict[str, np.ndarray],
+                      rates: dict[str, np.ndarray] | None = None, accelerations: dict[str, np.ndarray] | None = None,
+                      cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The prescribed coordinates' values, rates and accelerations (samples × prescribed) as
+    :func:`prescribed_motion` uses them, their ranges checked."""
+    names = list(values)
     P = np.column_stack([values[n] for n in names])
     prescribed = [plant.coordinates[plant.index[n]] for n in names]
     check_ranges(_Only(plant, prescribed), times, P, "prescribed motion")
@@ -119,17 +139,7 @@ def prescribed_motion(plant: Plant, times: np.ndarray, values: dict[str, np.ndar
         Pd = np.column_stack([s[1] for s in smooth])
         Pdd = (np.column_stack([accelerations[n] for n in names]) if all(n in accelerations for n in names)
                else np.column_stack([s[2] for s in smooth]))
-    N = times.size
-    q, v, a = np.zeros((N, plant.n)), np.zeros((N, plant.n)), np.zeros((N, plant.n))
-    guess = None
-    for i in range(N):
-        q[i], _ = assembler.positions(P[i], guess)
-        v[i] = assembler.velocities(q[i], Pd[i])
-        a[i] = assembler.accelerations(q[i], v[i], Pdd[i])
-        # Continuation: a first-order prediction of the next sample is the next initial guess.
-        guess = q[i] + v[i] * (times[i + 1] - times[i]) if i + 1 < N else None
-    check_ranges(plant, times, q, "prescribed motion")
-    return Motion(times, q, v, a)
+    return P, Pd, Pdd
 
 
 @dataclass
@@ -141,7 +151,17 @@ class MixedResult:
     prescribed: list[str]
     loads: np.ndarray
     applied: dict[str, np.ndarray]
-    multipliers: np.ndarray
+    multipliers: np.ndarray | None  # the full plant's; the reduced plant gives the welds and joint loads instead
+    welds: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None  # name -> force, moment, frame_a
+    joints: dict[str, np.ndarray] | None = None  # coordinate -> what acts at its joint besides the welds
+
+    def wrench(self, plant: Plant, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Weld `name`'s force (N) and moment (N·m, about frame_a's origin) on its body_a, in ground,
+        and frame_a's rotation, at every sample: (samples × 3, samples × 3, samples × 3 × 3)."""
+        if self.welds is not None:
+            return self.welds[name]
+        wrenches = [weld_wrench(plant, q, mu, name) for q, mu in zip(self.motion.q, self.multipliers)]
+        return tuple(np.array([w[k] for w in wrenches]) for k in range(3))
 
 
 def mixed_dynamics(plant: Plant, times: np.ndarray, values: dict[str, np.ndarray],
@@ -151,6 +171,10 @@ def mixed_dynamics(plant: Plant, times: np.ndarray, values: dict[str, np.ndarray
     """Prescribe coordinates (as many as the DOF) from time series and compute the loads
     needed at exactly those coordinates; `loads` are time series of other actuators
     (by actuator name), applied as given."""
+    if plant.reduced is not None:  # the exact reduced plant was chosen for this plant: closed form, in C
+        result = plant.reduced.mixed(np.asarray(times, dtype=float), values, rates, accelerations, loads, cutoff_hz)
+        if result is not None:
+            return result
     motion = prescribed_motion(plant, times, values, rates, accelerations, cutoff_hz)
     names = list(values)
     N = motion.times.size
@@ -182,6 +206,8 @@ def joint_loads(plant: Plant, result: MixedResult, coordinates: list[str]) -> di
     """Load (N·m or N) acting at each of `coordinates` over a mixed-dynamics result: actuators
     (computed and applied), passive moments, and for a locked coordinate the reaction of its lock."""
     desc, motion = plant.description, result.motion
+    if result.joints is not None and all(c in result.joints for c in coordinates):
+        return {c: result.joints[c] for c in coordinates}
     out = {c: np.zeros(motion.times.size) for c in coordinates}
     for k, name in enumerate(result.prescribed):
         if name in out:

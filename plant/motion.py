@@ -1,8 +1,11 @@
 """Differentiation of prescribed motion.
 
 Recorded angles are smoothed and differentiated with a penalised cubic
-smoothing spline (scipy's ``make_smoothing_spline``) rather than finite
-differences. For uniformly sampled data with spacing dt the spline acts as a
+smoothing spline rather than finite differences: the natural cubic spline g that
+minimises Σ (y_i − g(x_i))² + lam ∫ g''², the function scipy's
+``make_smoothing_spline`` returns, found here by Reinsch's algorithm (one banded
+solve for the second derivatives at the knots; Green & Silverman, *Nonparametric
+Regression and Generalized Linear Models*, 1994, §2.3), which is O(n) in numpy. For uniformly sampled data with spacing dt the spline acts as a
 low-pass filter with gain 1 / (1 + lam·dt·ω⁴); choosing
 lam = 1 / (dt·(2π f_c)⁴) puts its half-gain point at the cut-off f_c (Hz).
 A natural spline would force zero curvature at the ends of the record, so
@@ -14,7 +17,7 @@ the extension only keeps the end samples away from the spline's boundary.
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import make_smoothing_spline
+from scipy.linalg import solveh_banded
 
 from armrobot.errors import ArmrobotError
 
@@ -38,8 +41,38 @@ def differentiate(times: np.ndarray, values: np.ndarray, cutoff_hz: float = DEFA
     dt = float(np.median(np.diff(times)))
     t_ext, v_ext = _extend(times, values, max(4, int(np.ceil(2.0 / (cutoff_hz * dt)))),
                            max(8, int(np.ceil(0.5 / (cutoff_hz * dt)))))
-    spline = make_smoothing_spline(t_ext, v_ext, lam=smoothing_lambda(dt, cutoff_hz))
-    return spline(times), spline.derivative(1)(times), spline.derivative(2)(times)
+    pad = (t_ext.size - times.size) // 2
+    g, d1, d2 = smoothing_spline(t_ext, v_ext, smoothing_lambda(dt, cutoff_hz))
+    inside = slice(pad, pad + times.size)  # the record's own samples are knots of the extended one
+    return g[inside], d1[inside], d2[inside]
+
+
+def smoothing_spline(x: np.ndarray, y: np.ndarray, lam: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The penalised cubic smoothing spline of samples y at increasing knots x (module docstring):
+    its values, first and second derivatives at the knots.
+
+    With h_i = x_{i+1} − x_i, the second derivatives γ at the interior knots solve
+    (R + lam QᵀQ) γ = Qᵀ y (Q: the divided-difference matrix, R: the tridiagonal matrix of
+    the h_i), a symmetric positive definite pentadiagonal system; then g = y − lam Q γ.
+    """
+    h = np.diff(x)
+    A, C = 1.0 / h[:-1], 1.0 / h[1:]  # column k of Q: A at row k, B at k + 1, C at k + 2
+    B = -A - C
+    banded = np.zeros((3, A.size))  # upper form: the diagonal last
+    banded[2] = (h[:-1] + h[1:]) / 3.0 + lam * (A * A + B * B + C * C)
+    banded[1, 1:] = h[1:-1] / 6.0 + lam * (B[:-1] * A[1:] + C[:-1] * B[1:])
+    banded[0, 2:] = lam * (C[:-2] * A[2:])
+    gamma = solveh_banded(banded, A * y[:-2] + B * y[1:-1] + C * y[2:])
+    q_gamma = np.zeros_like(y)
+    q_gamma[:-2] += A * gamma
+    q_gamma[1:-1] += B * gamma
+    q_gamma[2:] += C * gamma
+    g = y - lam * q_gamma
+    second = np.concatenate([[0.0], gamma, [0.0]])  # natural: no curvature at the ends
+    first = np.empty_like(y)
+    first[:-1] = (g[1:] - g[:-1]) / h - h * (2.0 * second[:-1] + second[1:]) / 6.0
+    first[-1] = (g[-1] - g[-2]) / h[-1] + h[-1] * (second[-2] + 2.0 * second[-1]) / 6.0
+    return g, first, second
 
 
 def _extend(times: np.ndarray, values: np.ndarray, pad: int, window: int) -> tuple[np.ndarray, np.ndarray]:

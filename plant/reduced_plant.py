@@ -21,7 +21,8 @@ from scipy.interpolate import CubicHermiteSpline
 
 from armrobot.errors import ArmrobotError
 
-from .dynamics import Motion, check_loads, check_ranges, equal_steps
+from .dynamics import MixedResult, Motion, check_loads, check_ranges, equal_steps, prescribed_series
+from .motion import DEFAULT_CUTOFF_HZ
 from .reduced import ForceMap, NotReducible, ReducedEquations, _terms_function, derive
 from .stepping import SteppingPlant
 from .system import Plant, shown_in
@@ -51,6 +52,13 @@ class ReducedPlant:
         self.prescribed = [plant.index[n] for n in equations.coordinates]
         self._actuator_rows = {a.name: equations.row(a.coordinate) for a in plant.description.actuators}
         self._acceleration = _acceleration_function(equations.terms, self.forces)
+        # the ranged coordinates that move, as q_i = c0 + s1 θ1 + s2 θ2 (plain floats: checked every step);
+        # the C plant checks the same bounds
+        offset = equations.offsets()
+        self.range_checks: list[tuple[int, float, float, float, float, float]] = [
+            (i, c.range[0] - 1e-9, c.range[1] + 1e-9, float(offset[i]), *map(float, equations.S[i]))
+            for i, c in enumerate(plant.coordinates) if c.range is not None and not c.locked and any(equations.S[i])]
+        self._native = None  # (its force elements, the C plant) once built
 
     @staticmethod
     def of(plant: Plant) -> "ReducedPlant":
@@ -143,6 +151,41 @@ class ReducedPlant:
         """:func:`reduced_forward` of this plant (what forward dynamics calls once it is chosen)."""
         return reduced_forward(self, times, loads, q0, v0, max_step, controller)
 
+    def mixed(self, times: np.ndarray, values: dict[str, np.ndarray], rates=None, accelerations=None, loads=None,
+              cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> MixedResult | None:
+        """:func:`reduced_mixed` of this plant (what mixed dynamics calls once it is chosen)."""
+        return reduced_mixed(self, times, values, rates, accelerations, loads, cutoff_hz)
+
+    def native(self):
+        """This plant's C implementation (:class:`~armrobot.plant.c_plant.CPlant`), built again when
+        its force elements were retuned; None where armrobot was installed without it."""
+        from . import c_plant
+
+        elements = tuple(self.forces.elements.values())
+        if self._native is None or self._native[0] != elements:
+            lib = c_plant.library()
+            self._native = (elements, None if lib is None else c_plant.CPlant(ReducedStepper(self), lib))
+        return self._native[1]
+
+    def refusal(self, outcome) -> StepRefused:
+        """The StepRefused of a C step's `outcome` (:class:`~armrobot.plant.c_plant.StepOutcome`), the
+        message :meth:`check` gives for the same state."""
+        from .c_plant import STEP_DIVERGED
+
+        if outcome.kind == STEP_DIVERGED:
+            x = [0.0] * 4
+            x[outcome.index] = outcome.value
+            checks = ()
+        else:
+            i, low, high, c0, s1, s2 = self.range_checks[outcome.index]
+            x = [outcome.value, 0.0, 0.0, 0.0]  # the check sees q = c0 + s1 θ1 + s2 θ2 = the value C found
+            checks = [(i, low, high, 0.0, 1.0, 0.0)]
+        try:
+            self.check(tuple(x), outcome.time, checks)
+        except StepRefused as refused:
+            return refused
+        raise AssertionError("a refused C step that passes the Python check")
+
     # -- between reduced and full states -------------------------------------------
     def reduced_state(self, q: np.ndarray, v: np.ndarray) -> State:
         """θ, θ' of a full state (q, q')."""
@@ -167,12 +210,17 @@ def select(plant: Plant, choice: str | None = None, equations: ReducedEquations 
     label = plant.description.label
     if choice == "full":
         return None, f"{label}: plant: full (as requested)"
-    try:
-        reduced = ReducedPlant(equations or derive(plant.description)[0], plant)
-    except NotReducible as e:
+    reduced = getattr(plant, "_reduced_or_why", None) if equations is None else None  # this plant's, kept
+    if reduced is None:
+        try:
+            reduced = ReducedPlant(equations or derive(plant.description)[0], plant)
+        except NotReducible as e:
+            reduced = e
+        plant._reduced_or_why = reduced
+    if isinstance(reduced, NotReducible):
         if choice == "reduced":
-            raise
-        return None, f"{label}: plant: full ({e})"
+            raise reduced
+        return None, f"{label}: plant: full ({reduced})"
     eq = reduced.equations
     return reduced, (f"{label}: plant: reduced (exact; worst relative residual {eq.worst_residual:.1e} in the "
                      f"{eq.worst_term})")
@@ -205,11 +253,15 @@ def _acceleration_function(terms, forces: ForceMap, ieee: bool = False):
 
 def reduced_forward(reduced: ReducedPlant, times: np.ndarray, loads: dict[str, np.ndarray], q0: np.ndarray,
                     v0: np.ndarray, max_step: float = 1e-3,
-                    controller: Callable[[float, np.ndarray, np.ndarray], dict[str, float]] | None = None) -> Motion:
+                    controller: Callable[[float, np.ndarray, np.ndarray], dict[str, float]] | None = None,
+                    native: bool = True) -> Motion:
     """:func:`~armrobot.plant.dynamics.forward_dynamics` on the reduced plant (same arguments and
     result): loads linear between samples, equal RK4 steps of at most `max_step` (s), a
     `controller` sampled at the start of every step and held; the motion at the sample times
-    from cubic Hermite interpolation of the steps, mapped to the full coordinates."""
+    from cubic Hermite interpolation of the steps, mapped to the full coordinates. Every step is
+    checked: the first whose state leaves a coordinate's range (or is not finite) is refused,
+    naming the coordinate, its value and the step's time (StepRefused). The steps run in C
+    (:mod:`armrobot.plant.c_plant`); `native` False runs them in Python, the reference."""
     times = np.asarray(times, dtype=float)
     check_loads(times, loads)
     span = float(times[-1] - times[0])
@@ -218,24 +270,80 @@ def reduced_forward(reduced: ReducedPlant, times: np.ndarray, loads: dict[str, n
     grid = times[0] + h * np.arange(steps + 1)
     ends = _reduced_series(reduced, loads, times, grid)              # loads at the step boundaries
     middles = _reduced_series(reduced, loads, times, grid[:-1] + h / 2)
-    X = np.empty((steps + 1, 4))
-    x = X[0] = reduced.reduced_state(q0, v0)
-    for k in range(steps):
-        held = (0.0, 0.0)
-        if controller is not None:
-            held = reduced.reduced_loads(controller(float(grid[k]), *reduced.full_state(x)))
-        u0, um, u1 = ((float(u[0]) + held[0], float(u[1]) + held[1]) for u in (ends[k], middles[k], ends[k + 1]))
-        x = reduced.rk4_step(x, h, u0, um, u1)
-        X[k + 1] = x
-    if not np.all(np.isfinite(X)):
-        raise ArmrobotError(f"{reduced.plant.description.label}: reduced forward dynamics diverged")
+    c = reduced.native() if native else None
+    x0 = reduced.reduced_state(q0, v0)
+    if c is not None and controller is None:
+        X, outcome = c.forward(x0, h, float(grid[0]), ends, middles)
+        if outcome.kind:
+            raise reduced.refusal(outcome)
+    else:
+        X = np.empty((steps + 1, 4))
+        x = X[0] = x0
+        for k in range(steps):
+            held = (0.0, 0.0)
+            if controller is not None:
+                held = reduced.reduced_loads(controller(float(grid[k]), *reduced.full_state(x)))
+            u0, um, u1 = ((float(u[0]) + held[0], float(u[1]) + held[1]) for u in (ends[k], middles[k], ends[k + 1]))
+            if c is not None:  # one step in C
+                step, outcome = c.forward(x, h, float(grid[k]), np.array([u0, u1]), np.array([um]))
+                if outcome.kind:
+                    raise reduced.refusal(outcome)
+                x = tuple(step[1])
+            else:
+                x = reduced.rk4_step(x, h, u0, um, u1)
+                reduced.check(x, float(grid[0]) + (k + 1) * h, reduced.range_checks)
+            X[k + 1] = x
     spline = CubicHermiteSpline(grid, X[:, :2], X[:, 2:], axis=0)
     theta, w = spline(times), spline.derivative()(times)
-    q, v = reduced.equations.coordinates_at(theta), reduced.equations.rates_at(w)
-    Q, V = reduced.equations.coordinates_at(X[:, :2]), reduced.equations.rates_at(X[:, 2:])
-    reduced.plant.recorded = (np.column_stack([grid - grid[0], Q]), np.column_stack([grid - grid[0], V]))
-    check_ranges(reduced.plant, grid, Q, "forward dynamics")
-    return Motion(times, q, v)
+    eq = reduced.equations
+    reduced.plant.recorded = lambda: (np.column_stack([grid - grid[0], eq.coordinates_at(X[:, :2])]),
+                                      np.column_stack([grid - grid[0], eq.rates_at(X[:, 2:])]))
+    return Motion(times, eq.coordinates_at(theta), eq.rates_at(w))
+
+
+def reduced_mixed(reduced: ReducedPlant, times: np.ndarray, values: dict[str, np.ndarray],
+                  rates: dict[str, np.ndarray] | None = None, accelerations: dict[str, np.ndarray] | None = None,
+                  loads: dict[str, np.ndarray] | None = None, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> MixedResult | None:
+    """:func:`~armrobot.plant.dynamics.mixed_dynamics` on the reduced plant, in closed form for all
+    samples at once: the prescribed coordinates (two whose rates determine θ') give θ, θ', θ''
+    through the exact map, the C plant the loads they need, M̄ θ'' + c - g - the force elements and
+    the applied loads, and with the arm's weld its wrench and what acts at each of the arm's joints
+    (its tree's inverse dynamics). None when it cannot (no C plant, other prescribed coordinates):
+    the full plant's route then runs."""
+    c = reduced.native()
+    eq = reduced.equations
+    names = list(values)
+    if c is None or len(names) != 2 or any(n not in eq.names for n in names):
+        return None
+    rows = np.array([eq.S[eq.names.index(n)] for n in names], dtype=float)  # the prescribed rates per unit θ'
+    if abs(np.linalg.det(rows)) < 1e-9:
+        return None
+    P, Pd, Pdd = prescribed_series(reduced.plant, times, values, rates, accelerations, cutoff_hz)
+    if set(names) == set(eq.coordinates):  # θ itself: exactly, no arithmetic
+        order = [names.index(n) for n in eq.coordinates]
+        theta, w, acc = P[:, order], Pd[:, order], Pdd[:, order]
+        inverse = rows.T  # a permutation, its own inverse's transpose
+    else:
+        inverse = np.linalg.inv(rows)
+        offsets = eq.offsets()[[eq.names.index(n) for n in names]]
+        theta, w, acc = (P - offsets) @ inverse.T, Pd @ inverse.T, Pdd @ inverse.T
+    q, v, a = eq.coordinates_at(theta), eq.rates_at(w), eq.rates_at(acc)
+    check_ranges(reduced.plant, times, q, "prescribed motion")
+    given = {k: np.asarray(u, dtype=float) for k, u in (loads or {}).items()}
+    applied = None
+    if given:
+        applied = np.zeros((times.size, len(c.actuators)))
+        for k, actuator in enumerate(c.actuators):
+            if actuator in given:
+                applied[:, k] = given[actuator]
+    out = c.inverse(np.column_stack([theta, w]), acc, applied)
+    welds = joints = None
+    if c.has_wrench:
+        from .c_plant import WELD
+
+        welds = {WELD: (out["wrench"][:, :3], out["wrench"][:, 3:], out["frame"])}
+        joints = dict(zip(c.joints, out["joints"].T))
+    return MixedResult(Motion(times, q, v, a), names, out["u"] @ inverse, given, None, welds, joints)
 
 
 def _reduced_series(reduced: ReducedPlant, loads: dict[str, np.ndarray], times: np.ndarray,
@@ -266,13 +374,7 @@ class ReducedStepper:
         self._loads: dict[str, float] = {}
         self._u = (0.0, 0.0)
         self._stepping: SteppingPlant | None = None  # the full model's evaluator of the weld wrench
-        # the ranged coordinates that move, as q_i = c0 + s1 θ1 + s2 θ2 (plain floats: checked every step);
-        # public: the FMU binary's native kernel checks the same bounds
-        eq = reduced.equations
-        offset = eq.offsets()
-        self.range_checks: list[tuple[int, float, float, float, float, float]] = [
-            (i, c.range[0] - 1e-9, c.range[1] + 1e-9, float(offset[i]), *map(float, eq.S[i]))
-            for i, c in enumerate(self.plant.coordinates) if c.range is not None and not c.locked and any(eq.S[i])]
+        self.range_checks = reduced.range_checks
 
     def set_state(self, q: np.ndarray, v: np.ndarray, time: float = 0.0, a: np.ndarray | None = None) -> None:
         """Start from the full state (q, q') at `time` (s); accelerations `a` are implied by the state."""

@@ -12,7 +12,7 @@ from armrobot.errors import ArmrobotError
 
 from . import channels
 from .assembly import Assembler
-from .dynamics import MixedResult, Motion, forward_dynamics, joint_loads, mixed_dynamics, weld_reaction, weld_wrench
+from .dynamics import MixedResult, Motion, forward_dynamics, joint_loads, mixed_dynamics, weld_reaction
 from .motion import DEFAULT_CUTOFF_HZ, differentiate
 from .system import Plant
 
@@ -109,11 +109,9 @@ def coupled_outputs(plant: Plant, result: MixedResult, weld: str = "interaction"
         out[n] = motion.q[:, plant.index[n]]
         out[f"{n}.speed"] = motion.v[:, plant.index[n]]
     out.update({f"{n}.torque": v for n, v in joint_loads(plant, result, arm).items()})
-    wrenches = [weld_wrench(plant, q, mu, weld) for q, mu in zip(motion.q, result.multipliers)]
-    force = np.array([w[0] for w in wrenches])
-    torque = np.array([w[1] for w in wrenches])
-    hand_force = np.array([w[2].T @ w[0] for w in wrenches])
-    hand_torque = np.array([w[2].T @ w[1] for w in wrenches])
+    force, torque, frame = result.wrench(plant, weld)
+    hand_force = np.einsum("nji,nj->ni", frame, force)  # Rᵀ F at each sample
+    hand_torque = np.einsum("nji,nj->ni", frame, torque)
     for k, axis in enumerate("xyz"):
         out[f"{weld}.force.{axis}"] = force[:, k]
         out[f"{weld}.torque.{axis}"] = torque[:, k]
@@ -122,12 +120,15 @@ def coupled_outputs(plant: Plant, result: MixedResult, weld: str = "interaction"
     return out
 
 
-def interaction_force(plant: Plant, motion: Motion, multipliers: np.ndarray, weld: str = "interaction"
-                      ) -> dict[str, np.ndarray]:
+def interaction_force(plant: Plant, result: MixedResult, weld: str = "interaction") -> dict[str, np.ndarray]:
     """The force (N, ground axes) weld `weld` exerts on the hand at each sample of a mixed-dynamics
-    motion and its multipliers, ``{"x", "y", "z"}``, read from the weld's multipliers
-    (:func:`~armrobot.plant.dynamics.weld_reaction`); {} for a model without that weld."""
+    result, ``{"x", "y", "z"}``: the reduced plant's (its arm's inverse dynamics) or read from the
+    full plant's multipliers (:func:`~armrobot.plant.dynamics.weld_reaction`); {} for a model
+    without that weld."""
     if not any(c.name == weld for c in plant.description.constraints):
         return {}
-    force = np.array([weld_reaction(plant, q, mu, weld)[0] for q, mu in zip(motion.q, multipliers)])
+    if result.welds is not None:
+        force = result.welds[weld][0]
+    else:
+        force = np.array([weld_reaction(plant, q, mu, weld)[0] for q, mu in zip(result.motion.q, result.multipliers)])
     return dict(zip("xyz", force.T))

@@ -229,7 +229,7 @@ class Plant:
             mbs.AddLoad(LoadCoordinate(markerNumber=self._coordinate_markers[i], load=0.0,
                                        loadUserFunction=self._state_load_function(m, i)))
         self._outputs = position_output_markers(desc, self._marker)
-        self.recorded: tuple[np.ndarray, np.ndarray] | None = None  # the last forward dynamics' steps
+        self.recorded = None  # the last forward dynamics' steps (see recorded_motion), or what computes them
         # the exact reduced plant forward dynamics integrates instead, when chosen (reduced_plant.use)
         self.reduced = None
         mbs.Assemble()
@@ -298,6 +298,8 @@ class Plant:
         (t from its start, values...)."""
         if self.recorded is None:
             raise DescriptionError(f"{self.description.label}: no forward dynamics has run on this plant")
+        if callable(self.recorded):  # kept as what computes them: most runs never ask
+            self.recorded = self.recorded()
         return self.recorded
 
     # -- evaluators --------------------------------------------------------

@@ -50,7 +50,9 @@ def test_data_and_native_sources_ship_by_suffix():
     rules = _setup_module()
     data = rules.package_data(rules.package_folders())
     assert sum(f.startswith("bundled/") and f.endswith(".c3d") for f in data["armrobot.data"]) == 96
-    assert {"native/bridge.c", "native/bridge.h", "native/fmi2.c", "native/fmi3.c"} <= set(data["armrobot.fmu"])
+    assert {"native/python/bridge.c", "native/plant/unit.c", "native/unit.h", "native/fmi2.c",
+            "native/fmi3.c"} <= set(data["armrobot.fmu"])  # the FMU binaries are compiled from these by build-fmu
+    assert {"native/reduced.c", "native/reduced.h"} <= set(data["armrobot.plant"])  # the C plant, one for all
     assert "schema.json" in data["armrobot.models"]
     assert "kinarm_exo_params.json" in data["armrobot.models.robots"]
     assert {"page/template.html", "page/viewer.js", "page/viewer.css"} <= set(data["armrobot.viewer"])  # the report's page

@@ -118,12 +118,12 @@ def test_the_interaction_force_from_the_welds_multipliers_equals_the_virtual_wor
     desc = coupled.description
     values = channels.coordinates_from_angles(desc, {f"robot.{k}": trial.side_channel(k)[keep] for k in ("L1Ang", "L2Ang")})
     result = mixed_dynamics(coupled, time, values)
-    direct = interaction_force(coupled, result.motion, result.multipliers)
+    direct = interaction_force(coupled, result)
     wrench = coupled_outputs(coupled, result)
     for axis in "xyz":
         assert direct[axis] == pytest.approx(wrench[f"interaction.force.{axis}"], abs=1e-5, rel=1e-6)
     assert np.abs(direct["y"]).mean() > 5.0  # the relaxed arm rests on the hand rest: ~ its weight, N
-    assert interaction_force(Plant(model("kinarm-exo")), result.motion, result.multipliers) == {}
+    assert interaction_force(Plant(model("kinarm-exo")), result) == {}
 
 
 def test_the_force_is_shown_in_the_3d_views_axes():

@@ -87,7 +87,7 @@ def robot_chain(plant: Plant, time: np.ndarray, angles: dict[str, np.ndarray], c
     motion = forward_dynamics(plant, time, {**torques, **(arm_loads or {})}, *_start(mixed.motion))
     return ChainResult(condition, time, angles, _robot_angles(plant, motion),
                        robot_torques=_unprefixed(plant, channels.channel_torques(plant.description, torques)),
-                       interaction=interaction_force(plant, mixed.motion, mixed.multipliers),
+                       interaction=interaction_force(plant, mixed),
                        steps=["robot angles -(mixed)-> robot torques", "robot torques -(forward)-> robot angles"])
 
 
@@ -123,7 +123,7 @@ def arm_chain(coupled: Plant, time, angles, cutoff_hz: float = DEFAULT_CUTOFF_HZ
                            {n: kinematics.v[:, i] for n, i in zip(driven, idx)},
                            {n: kinematics.a[:, i] for n, i in zip(driven, idx)})
     arm_torques = dict(zip(_motor_actuators(coupled, driven), mixed.loads.T))
-    return kinematics, arm_angles, arm_torques, interaction_force(coupled, mixed.motion, mixed.multipliers)
+    return kinematics, arm_angles, arm_torques, interaction_force(coupled, mixed)
 
 
 def condition_3(coupled: Plant, time, angles, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> ChainResult:

@@ -102,7 +102,9 @@ def components(title: str, unit: str, time: np.ndarray, parts: dict[str, np.ndar
 
 # -- the page's data ---------------------------------------------------------------------
 def _floats(values) -> str:
-    return base64.b64encode(np.ascontiguousarray(values, dtype="<f4").tobytes()).decode("ascii")
+    """base64 of float32 values (those beyond float32's range at its limits: e.g. an FMU's 1e300)."""
+    big = float(np.finfo(np.float32).max)
+    return base64.b64encode(np.clip(np.asarray(values, dtype=float), -big, big).astype("<f4").tobytes()).decode("ascii")
 
 
 def _integers(values: np.ndarray) -> tuple[str, float]:

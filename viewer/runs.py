@@ -182,16 +182,17 @@ def csv_run(desc: ModelDescription | None, path: str | Path, trial: str | Path |
     side = side or (desc.side if desc is not None else "right")
     if desc is not None and desc.side != side:
         desc = mirror(desc)
-    table = csvfile.read(path, side)
+    table = csvfile.read(path, side, numeric_only=True)  # a co-simulation may record strings too
     angles, torques, force, arm = _run_columns(table, side, plant)
     recording = rec_angles = rec_torques = None
     if trial is not None:
         recording = read_trial(trial, side)
         rec_angles, _, _ = recorded_angles(recording)
         rec_torques = _recorded_torques(recording)
-    if angles is None and torques is None and force is None and not arm and recording is None and plant is None:
+    if (angles is None and torques is None and force is None and not arm and recording is None and plant is None
+            and not table.channels):
         raise TrialError(f"{path}: no column to show: expected robot angles ({{Side}}_L1Ang, …robot.motor1.phi), "
-                         "motor torques (motor1_torque, …robot.motor1.tau) or …interaction.force.x")
+                         "motor torques (motor1_torque, …robot.motor1.tau), …interaction.force.x or any number")
     time = recording.time if recording is not None else table.time
     panels = robot_panels(time, (joint_degrees(rec_angles, side), joint_degrees(angles, side)),
                           (joint_torque(rec_torques, side), joint_torque(torques, side)), table.time, force=force,

@@ -28,6 +28,11 @@ typedef struct { unsigned vr; int kind; double offset; size_t first, n_terms; } 
 typedef struct {
     int parent, motion, row;
     double R_f[9], p_f[3], u[3], mass, com[3], inertia[9]; /* inertia as a full symmetric matrix */
+    /* found at load, to skip work whose result is exact anyway: no fixed transform (R_f = I, p_f = 0),
+     * no mass in the element, none in its subtree */
+    int identity, massless, light_subtree;
+    int axis_index;    /* a rotation about ±(its axis index) of the moved frame, or -1 for another axis */
+    double axis_sign;
 } Element;
 /* an element's frame in ground at the current state, and the inverse dynamics' work */
 typedef struct { double R[9], p[3], axis[3], w[3], alpha[3], acc[3], F[3], N[3]; } Pose;
@@ -50,9 +55,12 @@ struct Reduced {
     Position *positions;
     Slot *slots;
     int has_wrench, wrench_element, wrench_path[6];
-    double wrench_origin[3];
+    double wrench_origin[3], wrench_frame[9]; /* frame_a in body_a */
+    size_t n_joints;
+    int *joints; /* path elements whose joint load (joint_load) inverse dynamics gives */
     /* state-dependent work, allocated at load */
     double *q, *qd, *qdd; /* per COORDS row */
+    size_t n_used, *used;  /* the rows a tree element, an input, a force element or an output reads */
     Pose *poses;
     int coords_ready, poses_ready, wrench_state;
     double wrench[6];
@@ -83,16 +91,11 @@ static void reduced_forces(const Reduced *k, double t1, double t2, double w1, do
     *f2 = r2;
 }
 
-/* _acceleration_function: θ'' from M̄ θ'' = u + g - c (+ forces), the terms of _terms_function */
-static void acceleration(const Reduced *k, double t1, double t2, double w1, double w2, double u1, double u2,
-                         double *a1, double *a2)
+/* _terms_function: M̄11, M̄12, M̄22, c1, c2, g1, g2 at θ = (t1, t2), θ' = (w1, w2) */
+typedef struct { double m11, m12, m22, c1, c2, g1, g2; } Terms;
+
+static Terms terms(const Reduced *k, double t1, double t2, double w1, double w2)
 {
-    if (k->n_forces) { /* Python adds no force term at all without elements (-0.0 + 0.0 is +0.0) */
-        double f1, f2;
-        reduced_forces(k, t1, t2, w1, w2, &f1, &f2);
-        u1 = u1 + f1;
-        u2 = u2 + f2;
-    }
     const double s1 = k->sigma[0], s2 = k->sigma[1], *M = k->mass, *G = k->gravity;
     const double a11 = M[0], b11 = M[1], c11 = M[2], a12 = M[3], b12 = M[4], c12 = M[5];
     const double a22 = M[6], b22 = M[7], c22 = M[8];
@@ -102,14 +105,29 @@ static void acceleration(const Reduced *k, double t1, double t2, double w1, doub
     double sw = s1 * w1 + s2 * w2;
     double half = 0.5 * (d11 * w1 * w1 + 2.0 * d12 * w1 * w2 + d22 * w2 * w2);
     double ct1 = cos(t1), st1 = sin(t1), ct2 = cos(t2), st2 = sin(t2);
-    double m11 = a11 + b11 * cd + c11 * sd, m12 = a12 + b12 * cd + c12 * sd, m22 = a22 + b22 * cd + c22 * sd;
-    double c1 = (d11 * w1 + d12 * w2) * sw - s1 * half, c2 = (d12 * w1 + d22 * w2) * sw - s2 * half;
-    double g1 = G[0] + G[1] * ct1 + G[2] * st1 + G[3] * ct2 + G[4] * st2 + G[5] * cd + G[6] * sd;
-    double g2 = G[7] + G[8] * ct1 + G[9] * st1 + G[10] * ct2 + G[11] * st2 + G[12] * cd + G[13] * sd;
-    double r1 = u1 + g1 - c1, r2 = u2 + g2 - c2;
-    double det = m11 * m22 - m12 * m12;
-    *a1 = (m22 * r1 - m12 * r2) / det;
-    *a2 = (m11 * r2 - m12 * r1) / det;
+    Terms T;
+    T.m11 = a11 + b11 * cd + c11 * sd, T.m12 = a12 + b12 * cd + c12 * sd, T.m22 = a22 + b22 * cd + c22 * sd;
+    T.c1 = (d11 * w1 + d12 * w2) * sw - s1 * half, T.c2 = (d12 * w1 + d22 * w2) * sw - s2 * half;
+    T.g1 = G[0] + G[1] * ct1 + G[2] * st1 + G[3] * ct2 + G[4] * st2 + G[5] * cd + G[6] * sd;
+    T.g2 = G[7] + G[8] * ct1 + G[9] * st1 + G[10] * ct2 + G[11] * st2 + G[12] * cd + G[13] * sd;
+    return T;
+}
+
+/* _acceleration_function: θ'' from M̄ θ'' = u + g - c (+ forces) */
+static void acceleration(const Reduced *k, double t1, double t2, double w1, double w2, double u1, double u2,
+                         double *a1, double *a2)
+{
+    if (k->n_forces) { /* Python adds no force term at all without elements (-0.0 + 0.0 is +0.0) */
+        double f1, f2;
+        reduced_forces(k, t1, t2, w1, w2, &f1, &f2);
+        u1 = u1 + f1;
+        u2 = u2 + f2;
+    }
+    Terms T = terms(k, t1, t2, w1, w2);
+    double r1 = u1 + T.g1 - T.c1, r2 = u2 + T.g2 - T.c2;
+    double det = T.m11 * T.m22 - T.m12 * T.m12;
+    *a1 = (T.m22 * r1 - T.m12 * r2) / det;
+    *a2 = (T.m11 * r2 - T.m12 * r1) / det;
 }
 
 /* ReducedPlant.rk4_step: the reduced loads at the step's start (u0), middle (um) and end (u1) */
@@ -209,13 +227,38 @@ int reduced_step(Reduced *k, double t, double h, double max_steps, StepOutcome *
     return STEP_DONE;
 }
 
+int reduced_forward(Reduced *k, size_t steps, double h, double t0, const double *ends, const double *middles,
+                    double *X, StepOutcome *outcome)
+{
+    double x[4];
+    memcpy(x, X, sizeof x);
+    for (size_t s = 0; s < steps; ++s) {
+        /* reduced_forward's u + held with nothing held: (u1 + 0.0, u2 + 0.0), as Python adds it */
+        double u0[2] = {ends[2 * s] + 0.0, ends[2 * s + 1] + 0.0};
+        double um[2] = {middles[2 * s] + 0.0, middles[2 * s + 1] + 0.0};
+        double u1[2] = {ends[2 * s + 2] + 0.0, ends[2 * s + 3] + 0.0};
+        rk4_step(k, x, h, u0, um, u1);
+        memcpy(X + 4 * (s + 1), x, sizeof x);
+        if (!state_passes(k, x, t0 + (double)(s + 1) * h, outcome)) {
+            outcome->steps = (double)s;
+            return outcome->kind;
+        }
+    }
+    memcpy(k->x, x, sizeof x);
+    k->time = t0 + (double)steps * h;
+    invalidate_outputs(k);
+    *outcome = (StepOutcome){STEP_DONE, 0, 0.0, k->time, (double)steps};
+    return STEP_DONE;
+}
+
 /* -- coordinates and the kinematic tree ------------------------------------------------ */
 
 /* q, q', q'' of every COORDS row at the state, with the reduced accelerations (a1, a2) */
 static void coordinates(Reduced *k, double a1, double a2)
 {
     const double *x = k->x;
-    for (size_t i = 0; i < k->n_coords; ++i) {
+    for (size_t u = 0; u < k->n_used; ++u) { /* the rows anything reads */
+        size_t i = k->used[u];
         const Coord *c = &k->coords[i];
         if (c->independent >= 0) {
             k->q[i] = x[c->independent];
@@ -298,15 +341,30 @@ static void tree_pass(Reduced *k, int rates)
         const Pose *P = parent_pose(k, el->parent);
         Pose *E = &k->poses[e];
         double R0[9], p0[3], a[3];
-        mat_mul(P->R, el->R_f, R0);
-        mat_vec(P->R, el->p_f, p0);
-        for (int i = 0; i < 3; ++i)
-            p0[i] += P->p[i];
+        if (el->identity) { /* P->R I is P->R, P->R 0 + p is p: the same bits */
+            memcpy(R0, P->R, sizeof R0);
+            memcpy(p0, P->p, sizeof p0);
+        } else {
+            mat_mul(P->R, el->R_f, R0);
+            mat_vec(P->R, el->p_f, p0);
+            for (int i = 0; i < 3; ++i)
+                p0[i] += P->p[i];
+        }
         mat_vec(R0, el->u, a);
         memcpy(E->axis, a, sizeof a);
         memcpy(E->p, p0, sizeof p0);
         double q = el->row >= 0 ? k->q[el->row] : 0.0;
-        if (el->motion == MOTION_ROTATION) {
+        if (el->motion == MOTION_ROTATION && el->axis_index >= 0) {
+            /* about a coordinate axis e_i: R0 rot(e_i, q) turns R0's other two columns only */
+            int i = el->axis_index, j = (i + 1) % 3, l = (i + 2) % 3;
+            double c = cos(q), sn = el->axis_sign * sin(q);
+            for (int r = 0; r < 3; ++r) {
+                double cj = R0[3 * r + j], cl = R0[3 * r + l];
+                E->R[3 * r + i] = R0[3 * r + i];
+                E->R[3 * r + j] = c * cj + sn * cl;
+                E->R[3 * r + l] = c * cl - sn * cj;
+            }
+        } else if (el->motion == MOTION_ROTATION) {
             double Rq[9];
             rotation_about(el->u, q, Rq);
             mat_mul(R0, Rq, E->R);
@@ -319,13 +377,15 @@ static void tree_pass(Reduced *k, int rates)
             continue;
         double qd = el->row >= 0 ? k->qd[el->row] : 0.0, qdd = el->row >= 0 ? k->qdd[el->row] : 0.0;
         double r[3] = {E->p[0] - P->p[0], E->p[1] - P->p[1], E->p[2] - P->p[2]}, t[3], wr[3], aqd[3];
-        /* acc = acc_P + α_P × r + ω_P × (ω_P × r) */
+        /* acc = acc_P + α_P × r + ω_P × (ω_P × r); with no offset r is 0 and the terms are */
         memcpy(E->acc, P->acc, sizeof E->acc);
-        cross(P->alpha, r, t);
-        axpy(E->acc, 1.0, t);
-        cross(P->w, r, wr);
-        cross(P->w, wr, t);
-        axpy(E->acc, 1.0, t);
+        if (!el->identity || el->motion == MOTION_TRANSLATION) {
+            cross(P->alpha, r, t);
+            axpy(E->acc, 1.0, t);
+            cross(P->w, r, wr);
+            cross(P->w, wr, t);
+            axpy(E->acc, 1.0, t);
+        }
         memcpy(E->w, P->w, sizeof E->w);
         memcpy(E->alpha, P->alpha, sizeof E->alpha);
         for (int i = 0; i < 3; ++i)
@@ -389,7 +449,12 @@ static void inverse_dynamics(Reduced *k)
     for (size_t e = 0; e < k->n_elements; ++e) {
         const Element *el = &k->elements[e];
         Pose *E = &k->poses[e];
-        double rc[3], acc[3], t[3], Ig[9], RI[9], Iw[3], Ia[3];
+        if (el->massless) { /* 0 (acc - g) and 0 I: zeros, summed over its subtree below */
+            memset(E->F, 0, sizeof E->F);
+            memset(E->N, 0, sizeof E->N);
+            continue;
+        }
+        double rc[3], acc[3], t[3], wb[3], ab[3], Iw[3], Ia[3], Nb[3];
         mat_vec(E->R, el->com, rc); /* c - p_e */
         memcpy(acc, E->acc, sizeof acc);
         cross(E->alpha, rc, t);
@@ -399,20 +464,22 @@ static void inverse_dynamics(Reduced *k)
         axpy(acc, 1.0, t);
         for (int i = 0; i < 3; ++i)
             E->F[i] = el->mass * (acc[i] - k->g[i]);
-        mat_mul(E->R, el->inertia, RI);
-        for (int i = 0; i < 3; ++i) /* I_g = R I Rᵀ */
-            for (int j = 0; j < 3; ++j)
-                Ig[3 * i + j] = RI[3 * i] * E->R[3 * j] + RI[3 * i + 1] * E->R[3 * j + 1] + RI[3 * i + 2] * E->R[3 * j + 2];
-        mat_vec(Ig, E->alpha, Ia);
-        mat_vec(Ig, E->w, Iw);
-        cross(E->w, Iw, t);
+        /* about the centre of mass, in the body's axes: I α_b + ω_b × I ω_b, then back to ground */
+        mat_t_vec(E->R, E->w, wb);
+        mat_t_vec(E->R, E->alpha, ab);
+        mat_vec(el->inertia, ab, Ia);
+        mat_vec(el->inertia, wb, Iw);
+        cross(wb, Iw, t);
+        for (int i = 0; i < 3; ++i)
+            Nb[i] = Ia[i] + t[i];
+        mat_vec(E->R, Nb, t);
         cross(rc, E->F, E->N);
         for (int i = 0; i < 3; ++i)
-            E->N[i] += Ia[i] + t[i];
+            E->N[i] += t[i];
     }
     for (size_t e = k->n_elements; e-- > 0;) {
         int parent = k->elements[e].parent;
-        if (parent < 0)
+        if (parent < 0 || k->elements[e].light_subtree) /* nothing to add: zeros */
             continue;
         Pose *E = &k->poses[e], *P = &k->poses[parent];
         double r[3] = {E->p[0] - P->p[0], E->p[1] - P->p[1], E->p[2] - P->p[2]}, t[3];
@@ -480,18 +547,33 @@ static int solve6(double A[36], double b[6], double x[6])
 /* The weld's force and moment about frame_a's origin on body_a (ground): the six path
  * joints' equations ID_k - Q_k = a_k·((P - p_k) × F + M) (rotation) or a_k·F (translation),
  * at the state with θ'' under the applied loads. */
-static int compute_wrench(Reduced *k)
+/* What acts at path element e's joint besides the weld (actuators, force elements, a lock's
+ * reaction): its inverse dynamics ID_e minus what the weld's wrench W (force, moment about P)
+ * does there, a_e·((P - p_e) × F + M) for a rotation or a_e·F for a translation. */
+static double joint_load(const Reduced *k, int e, const double P[3], const double W[6])
 {
-    double u[2], a1, a2;
-    reduced_loads(k, 1, u);
-    acceleration(k, k->x[0], k->x[1], k->x[2], k->x[3], u[0], u[1], &a1, &a2);
+    const Element *el = &k->elements[e];
+    const Pose *E = &k->poses[e];
+    double arm[3] = {P[0] - E->p[0], P[1] - E->p[1], P[2] - E->p[2]}, m[3];
+    if (el->motion == MOTION_ROTATION) {
+        cross(arm, W, m);
+        return dot(E->axis, E->N) - (dot(E->axis, m) + dot(E->axis, W + 3));
+    }
+    return dot(E->axis, E->F) - dot(E->axis, W);
+}
+
+/* The weld's force and moment about frame_a's origin on body_a (ground) at the state with
+ * reduced accelerations (a1, a2) and the applied inputs: the six path joints' equations
+ * ID_k - Q_k = a_k·((P - p_k) × F + M) (rotation) or a_k·F (translation). */
+static int wrench_at(Reduced *k, double a1, double a2, double wrench[6], double P[3])
+{
     coordinates(k, a1, a2);
     k->coords_ready = 1;
     tree_pass(k, 1);
     k->poses_ready = 1;
     inverse_dynamics(k);
     const Pose *body = &k->poses[k->wrench_element];
-    double P[3], A[36], rhs[6];
+    double A[36], rhs[6];
     mat_vec(body->R, k->wrench_origin, P);
     for (int i = 0; i < 3; ++i)
         P[i] += body->p[i];
@@ -510,7 +592,59 @@ static int compute_wrench(Reduced *k)
             rhs[r] = dot(E->axis, E->F) - applied_force(k, el->row);
         }
     }
-    return solve6(A, rhs, k->wrench);
+    return solve6(A, rhs, wrench);
+}
+
+/* the wrench output at the state, θ'' under the applied loads */
+static int compute_wrench(Reduced *k)
+{
+    double u[2], a1, a2, P[3];
+    reduced_loads(k, 1, u);
+    acceleration(k, k->x[0], k->x[1], k->x[2], k->x[3], u[0], u[1], &a1, &a2);
+    return wrench_at(k, a1, a2, k->wrench, P);
+}
+
+size_t reduced_joint_count(const Reduced *k) { return k->has_wrench ? k->n_joints : 0; }
+
+int reduced_inverse(Reduced *k, size_t n, const double *x, const double *a, const double *applied, double *u,
+                    double *wrench, double *frame, double *joints)
+{
+    int solved = 1;
+    for (size_t i = 0; i < n; ++i) {
+        const double *xi = x + 4 * i, *ai = a + 2 * i;
+        memcpy(k->x, xi, sizeof k->x);
+        invalidate_outputs(k);
+        for (size_t j = 0; applied && j < k->n_inputs; ++j)
+            k->inputs[j].applied = applied[i * k->n_inputs + j];
+        double f1 = 0.0, f2 = 0.0, ua[2];
+        if (k->n_forces)
+            reduced_forces(k, xi[0], xi[1], xi[2], xi[3], &f1, &f2);
+        reduced_loads(k, 1, ua);
+        Terms T = terms(k, xi[0], xi[1], xi[2], xi[3]);
+        /* the actuators' reduced load: M̄ θ'' + c - g - forces - the applied inputs' */
+        u[2 * i] = T.m11 * ai[0] + T.m12 * ai[1] + T.c1 - T.g1 - f1 - ua[0];
+        u[2 * i + 1] = T.m12 * ai[0] + T.m22 * ai[1] + T.c2 - T.g2 - f2 - ua[1];
+        if (!k->has_wrench || !(wrench || frame || joints))
+            continue;
+        double W[6], P[3];
+        /* the actuators' loads act on the robot's coordinates: on the arm's path only the applied inputs do */
+        if (!wrench_at(k, ai[0], ai[1], W, P)) {
+            solved = 0;
+            for (int c = 0; c < 6; ++c)
+                W[c] = NAN;
+        }
+        if (wrench)
+            memcpy(wrench + 6 * i, W, sizeof W);
+        if (frame) {
+            double R[9];
+            mat_mul(k->poses[k->wrench_element].R, k->wrench_frame, R);
+            memcpy(frame + 9 * i, R, sizeof R);
+        }
+        for (size_t r = 0; joints && r < k->n_joints; ++r)
+            joints[i * k->n_joints + r] = joint_load(k, k->joints[r], P, W);
+    }
+    invalidate_outputs(k);
+    return solved;
 }
 
 static const Slot *find_slot(const Reduced *k, unsigned vr)
@@ -787,6 +921,57 @@ static void read_tree(Reader *r, Reduced *k)
     }
 }
 
+/* The COORDS rows something reads (the others' q, q', q'' are never computed). */
+static void find_used_rows(Reader *r, Reduced *k)
+{
+    unsigned char *used = allocate(r, k->n_coords, 1);
+    k->used = allocate(r, k->n_coords, sizeof *k->used);
+    if (r->failed) {
+        free(used);
+        return;
+    }
+    for (size_t e = 0; e < k->n_elements; ++e)
+        if (k->elements[e].row >= 0)
+            used[k->elements[e].row] = 1;
+    for (size_t i = 0; i < k->n_inputs; ++i)
+        if (k->inputs[i].row >= 0)
+            used[k->inputs[i].row] = 1;
+    for (size_t i = 0; i < k->n_forces; ++i)
+        used[k->forces[i].row] = 1;
+    for (size_t i = 0; i < k->n_terms; ++i)
+        used[k->terms[i].row] = 1;
+    for (size_t i = 0; i < k->n_coords; ++i)
+        if (used[i])
+            k->used[k->n_used++] = i;
+    free(used);
+}
+
+/* Each element's flags (Element): what is exactly zero or an identity in it and its subtree. */
+static void flag_elements(Reduced *k)
+{
+    static const double I[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    for (size_t e = 0; e < k->n_elements; ++e) {
+        Element *el = &k->elements[e];
+        el->identity = memcmp(el->R_f, I, sizeof I) == 0 && el->p_f[0] == 0.0 && el->p_f[1] == 0.0 &&
+                       el->p_f[2] == 0.0;
+        el->massless = el->mass == 0.0;
+        for (int i = 0; i < 9; ++i)
+            el->massless = el->massless && el->inertia[i] == 0.0;
+        el->light_subtree = el->massless;
+        el->axis_index = -1;
+        for (int i = 0; i < 3; ++i) /* ±e_i exactly */
+            if (fabs(el->u[i]) == 1.0 && el->u[(i + 1) % 3] == 0.0 && el->u[(i + 2) % 3] == 0.0) {
+                el->axis_index = i;
+                el->axis_sign = el->u[i];
+            }
+    }
+    for (size_t e = k->n_elements; e-- > 0;) { /* children come after their parents */
+        int parent = k->elements[e].parent;
+        if (parent >= 0 && !k->elements[e].light_subtree)
+            k->elements[parent].light_subtree = 0;
+    }
+}
+
 static int take_element(Reader *r, const Reduced *k, int allow_ground, const char *what)
 {
     return (int)take_index(r, allow_ground ? -1 : 0, (double)k->n_elements - 1, what);
@@ -816,12 +1001,20 @@ static void read_wrench(Reader *r, Reduced *k, long vrs[6])
         return;
     k->wrench_element = take_element(r, k, 0, "WRENCH element");
     take_into(r, k->wrench_origin, 3, "WRENCH frame_a origin");
+    take_into(r, k->wrench_frame, 9, "WRENCH frame_a rotation");
     for (int i = 0; i < 6; ++i)
         vrs[i] = take_index(r, -1, UINT_MAX, "WRENCH vr");
     for (int i = 0; i < 6; ++i) {
         k->wrench_path[i] = take_element(r, k, 0, "WRENCH path element");
         if (!r->failed && k->elements[k->wrench_path[i]].motion == MOTION_FIXED)
             fail(r, "%s: path element %g does not move (at [%zu])", "WRENCH", k->wrench_path[i]);
+    }
+    k->n_joints = take_count(r, 1, "WRENCH joints count");
+    k->joints = allocate(r, k->n_joints, sizeof *k->joints);
+    for (size_t i = 0; !r->failed && i < k->n_joints; ++i) {
+        k->joints[i] = take_element(r, k, 0, "WRENCH joint element");
+        if (!r->failed && k->elements[k->joints[i]].motion == MOTION_FIXED)
+            fail(r, "%s: joint element %g does not move (at [%zu])", "WRENCH", k->joints[i]);
     }
 }
 
@@ -855,8 +1048,8 @@ static void index_slots(Reader *r, Reduced *k, const long wrench_vrs[6])
 static void read_head(Reader *r, Reduced *k)
 {
     double version = take(r, "version");
-    if (!r->failed && version != 1.0)
-        fail(r, "%s %g is not 1 (at [%zu])", "version", version);
+    if (!r->failed && version != 2.0)
+        fail(r, "%s %g is not 2 (at [%zu])", "version", version);
     k->time = take(r, "time");
     take_into(r, k->x, 4, "state");
     k->max_step = take(r, "max_step");
@@ -893,11 +1086,14 @@ Reduced *reduced_load(const void *blob, size_t size, char *why, size_t why_size)
     read_ranges(&r, k);
     read_affine(&r, k);
     read_tree(&r, k);
+    if (!r.failed)
+        flag_elements(k);
     read_positions(&r, k);
     read_wrench(&r, k, wrench_vrs);
     if (!r.failed && r.at != r.n)
         fail(&r, "%s: %g values after the last section (at [%zu])", "blob", (double)(r.n - r.at));
     index_slots(&r, k, wrench_vrs);
+    find_used_rows(&r, k);
     k->q = allocate(&r, 3 * k->n_coords, sizeof *k->q);
     if (r.failed) {
         reduced_free(k);
@@ -922,6 +1118,8 @@ void reduced_free(Reduced *k)
     free(k->poses);
     free(k->positions);
     free(k->slots);
+    free(k->joints);
+    free(k->used);
     free(k->q);
     free(k);
 }

@@ -46,6 +46,14 @@ double reduced_internal_steps(const Reduced *plant, double h);
  * nothing done). The state is then at t + h. */
 int reduced_step(Reduced *plant, double t, double h, double max_steps, StepOutcome *outcome);
 
+/* In-process forward dynamics: `steps` RK4 steps of h (s) from the state X[0..3] at t0, the
+ * reduced loads (N·m) at each step's start, middle and end given (ends: (steps+1) × 2, middles:
+ * steps × 2), every state into X ((steps+1) × 4); each step checked as reduced_step does. On a
+ * refusal, X holds the states up to the refused one and outcome->steps its index; else the
+ * plant's state is the last. */
+int reduced_forward(Reduced *plant, size_t steps, double h, double t0, const double *ends, const double *middles,
+                    double *X, StepOutcome *outcome);
+
 /* The input values: reduced_set_inputs stores the current ones (0 unless every id is an input);
  * reduced_commit_inputs makes the current ones those applied (held) over the last step, and
  * reduced_restore_inputs the applied ones current again (after a refused step). */
@@ -74,6 +82,17 @@ int reduced_has(const Reduced *plant, unsigned id);
 size_t reduced_range_count(const Reduced *plant);
 void reduced_range(const Reduced *plant, size_t index, double *c0, double *s1, double *s2, double *low,
                    double *high);
+
+/* Inverse dynamics at n states x (n × 4: θ1, θ2, θ1', θ2') with θ'' = a (n × 2), the inputs
+ * applied as `applied` (n × reduced_input_count, or NULL: as they are): into u (n × 2) the
+ * reduced load (N·m on θ1, θ2) the other actuators must give; with the weld, into `wrench`
+ * (n × 6: force N, moment N·m about frame_a's origin, on body_a, ground axes), `frame` (n × 9:
+ * frame_a's rotation in ground, row-major) and `joints` (n × reduced_joint_count: what acts
+ * at each joint of the weld's path besides the weld: actuators, force elements, a lock's
+ * reaction), each NULL if not wanted. 0 if a weld system was singular (its values NaN). */
+int reduced_inverse(Reduced *plant, size_t n, const double *x, const double *a, const double *applied, double *u,
+                    double *wrench, double *frame, double *joints);
+size_t reduced_joint_count(const Reduced *plant);
 
 /* θ'' (rad/s²) at the state x under reduced loads u (N·m). */
 void reduced_acceleration(const Reduced *plant, const double x[4], const double u[2], double a[2]);
