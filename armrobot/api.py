@@ -100,7 +100,7 @@ def _plant(target: ModelDescription | Plant) -> Plant:
 
 def inverse(target: ModelDescription | Plant, time: np.ndarray, angles: Series, rates: Series | None = None,
             accelerations: Series | None = None, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
-            convention: str = "kinarm") -> Series:
+            convention: str = "kinarm", plant: str | None = None) -> Series:
     """The torques that produce a recorded motion (mixed dynamics).
 
     `time` (s) and the robot's `angles` ``{"L1Ang", "L2Ang"}`` (rad) at those times;
@@ -111,12 +111,16 @@ def inverse(target: ModelDescription | Plant, time: np.ndarray, angles: Series, 
     model with the arm, the arm's angles, speeds and joint torques and the hand–hand-rest
     force and moment (``interaction.…``, N and N·m). Inputs are checked as a trial's channels
     are (:func:`armrobot.data.trial.checked_series`): a TrialError names the argument, key and sample.
+    `plant` ``reduced`` (the exact reduced plant, in closed form for all samples at once; refused
+    when its check fails), ``full`` (the closed-chain Exudyn plant, sample by sample) or None:
+    reduced wherever its check passes.
     """
     time = _checked_time("inverse", time)
     angles, rates, accelerations = (checked_series(f"inverse: {name}", time, series, ANGLE_KEYS)
                                     for name, series in (("angles", angles), ("rates", rates),
                                                          ("accelerations", accelerations)))
-    plant = _plant(target)
+    choice, plant = plant, _plant(target)
+    use(plant, choice)
     convert = (lambda d: angles_to_kinarm(d, convention) if d else None)
     result, torques = motor_torques(plant, time, convert(angles), convert(rates), convert(accelerations), cutoff_hz)
     recorded = torques_from_kinarm({k: torques[k] for k in ("motor1", "motor2")}, convention)

@@ -123,7 +123,7 @@ def cmd_inverse(args) -> int:
     trial = read_trial(args.trial, args.side)  # by suffix, as verify reads it
     with _naming(args.trial):
         columns = {"time": trial.time, **api.inverse(desc, trial.time, *recorded_angles(trial), args.cutoff,
-                                                     args.convention)}
+                                                     args.convention, args.plant)}
     csvfile.write(args.out, columns, args.force)
     print(f"wrote {args.out}: {trial.time.size} samples, columns {', '.join(columns)}")
     return 0
@@ -160,6 +160,7 @@ def cmd_roundtrip(args) -> int:
     from armrobot.data.reach import kinarm_reach
     from armrobot.data.trial import channel
     from armrobot.models import library
+    from armrobot.plant.reduced_plant import use
     from armrobot.plant.replay import initial_state, motion_from_torques, motor_torques, trial_start
 
     targets = [(n, args.side) for n in library.names()] if args.all or not args.model else [(args.model, args.side)]
@@ -170,6 +171,7 @@ def cmd_roundtrip(args) -> int:
     for name, side in targets:
         desc = _model(args, name, side)
         plant = _plant(desc)
+        which = use(plant, args.plant).split("plant: ")[1].split()[0]  # reduced or full
         reach = kinarm_reach(side=side)
         t = reach["time"]
         angles = {k: reach[channel(side, k)] for k in ("L1Ang", "L2Ang")}
@@ -181,7 +183,8 @@ def cmd_roundtrip(args) -> int:
         t2 = time.perf_counter()
         errs = {k: float(np.degrees(np.sqrt(np.mean((out[k] - angles[k]) ** 2)))) for k in angles}
         worst = max(worst, *errs.values())
-        print(f"{name} ({side}): 1 s minimum-jerk reach at 1 kHz, inverse {t1 - t0:.2f} s, forward {t2 - t1:.2f} s; "
+        print(f"{name} ({side}, {which} plant): 1 s minimum-jerk reach at 1 kHz, inverse {t1 - t0:.3f} s, forward "
+              f"{t2 - t1:.3f} s; "
               f"RMSE L1Ang {errs['L1Ang']:.2e} deg, L2Ang {errs['L2Ang']:.2e} deg; "
               f"peak |T1| {np.abs(torques['motor1']).max():.3f} N·m, |T2| {np.abs(torques['motor2']).max():.3f} N·m")
     return 0 if worst <= args.tolerance else 1
@@ -701,6 +704,7 @@ def parser() -> argparse.ArgumentParser:
     smoothing(s)
     s.add_argument("--trial", required=True, type=Path,
                    help="trial file (.csv, .c3d, .mot, .sto, read as verify reads it) with {Side}_L1Ang, {Side}_L2Ang")
+    plant_choice(s)
     _output(s, "CSV: time, motor1_torque, motor2_torque, shoulder_torque, elbow_torque (N·m)")
     s.set_defaults(func=cmd_inverse)
 
@@ -718,6 +722,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--all", action="store_true", help="every bundled robot model")
     s.add_argument("--cutoff", type=float, default=20.0)
     s.add_argument("--tolerance", type=float, default=1e-3, help="RMSE (deg) above which the exit status is 1")
+    plant_choice(s)
     s.set_defaults(func=cmd_roundtrip)
 
     s = sub.add_parser("verify", help="replay trials through the study's chains; Tables 4 and 5, figures")

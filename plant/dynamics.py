@@ -52,18 +52,23 @@ class _Only:
 
 
 def check_ranges(plant: Plant, times: np.ndarray, q: np.ndarray, what: str) -> None:
-    """Raise if a coordinate with a documented range leaves it (e.g. towards a dead centre)."""
+    """Raise if a coordinate with a documented range leaves it (e.g. towards a dead centre),
+    naming the first sample at which one does and the coordinate (the first in order there)."""
+    first = None
     for i, c in enumerate(plant.coordinates):
         if c.range is None:
             continue
         lo, hi = c.range
         out = np.flatnonzero((q[:, i] < lo - 1e-9) | (q[:, i] > hi + 1e-9))
-        if out.size:
-            k = int(out[0])
-            scale, unit = shown_in(c)
-            raise ArmrobotError(f"{plant.description.label}: {what}: coordinate {c.name!r} = {q[k, i] * scale:.4g}"
-                                f"{unit} at sample {k} (t = {times[k]:g} s) "
-                                f"is outside its range [{lo * scale:.4g}, {hi * scale:.4g}]")
+        if out.size and (first is None or out[0] < first[0]):
+            first = (int(out[0]), i)
+    if first is not None:
+        k, i = first
+        c = plant.coordinates[i]
+        (lo, hi), (scale, unit) = c.range, shown_in(c)
+        raise ArmrobotError(f"{plant.description.label}: {what}: coordinate {c.name!r} = {q[k, i] * scale:.4g}"
+                            f"{unit} at sample {k} (t = {times[k]:g} s) "
+                            f"is outside its range [{lo * scale:.4g}, {hi * scale:.4g}]")
 
 
 def inverse_dynamics(plant: Plant, q: np.ndarray, v: np.ndarray, a: np.ndarray, at: list[str]) -> np.ndarray:
