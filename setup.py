@@ -54,7 +54,7 @@ def package_data(packages: dict[str, str], root: Path = ROOT) -> dict[str, list[
 # module): bit for bit as Python's RK4, so no fused multiply-add and sin/cos called as written.
 REDUCED_C = Extension("armrobot.plant._reduced_c", ["plant/native/reduced.c", "plant/native/library.c"],
                       depends=["plant/native/reduced.h"],
-                      extra_compile_args=["-std=c11", "-O2", "-ffp-contract=off", "-fno-builtin-sin", "-fno-builtin-cos"])
+                      extra_compile_args=["-std=c11", "-O3", "-ffp-contract=off", "-fno-builtin-sin", "-fno-builtin-cos"])
 
 
 if __name__ == "__main__":

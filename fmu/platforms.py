@@ -49,7 +49,7 @@ PLATFORMS = {p.name: p for p in (
 )}
 HOST = "x86_64-linux"
 CHOICES = ("all", "host")  # --platforms: every platform of the FMI version, or this machine's only
-FLAGS = ["-O2", "-std=c11", "-Wall", "-ffp-contract=off", "-fno-builtin-sin", "-fno-builtin-cos",
+FLAGS = ["-O3", "-std=c11", "-Wall", "-ffp-contract=off", "-fno-builtin-sin", "-fno-builtin-cos",
          "-fvisibility=hidden"]
 
 
