@@ -214,7 +214,12 @@ static int build_plant(Unit *u, char *why, size_t size)
     u->blob[1] = u->time;
     u->blob[2] = u->blob[3] = u->blob[4] = u->blob[5] = 0.0;
     u->blob[6] = key.step;
-    size_t forces = (size_t)v[s->forces_at];
+    double count = v[s->forces_at];
+    if (!(count >= 0 && count == floor(count) && count <= (double)(s->forces_end - s->forces_at - 1) / 11.0)) {
+        snprintf(why, size, "initialisation: the FMU's model data do not load: FORCES count %g", count);
+        return 0;
+    }
+    size_t forces = (size_t)count;
     if (key.friction) { /* the motors' frictions after the description's own force elements */
         u->blob[s->forces_at] = (double)(forces + 2);
         for (int k = 0; k < 2; ++k) {
@@ -232,6 +237,16 @@ static int build_plant(Unit *u, char *why, size_t size)
     Reduced *plant = reduced_load(u->blob, n * sizeof *u->blob, reason, sizeof reason);
     if (!plant) {
         snprintf(why, size, "initialisation: the FMU's model data do not load: %s", reason);
+        return 0;
+    }
+    /* the blob and the model's own lists must agree: the unit indexes the inputs and ranges by both */
+    int agrees = reduced_input_count(plant) == u->n_inputs && reduced_range_count(plant) == s->n_ranges;
+    for (size_t k = 0; agrees && k < u->n_inputs; ++k)
+        agrees = reduced_input_id(plant, k) == variable_at(u, u->inputs[k])->vr;
+    if (!agrees) {
+        reduced_free(plant);
+        snprintf(why, size, "initialisation: the FMU's model data do not load: its plant's inputs or ranges are not "
+                 "its variables'");
         return 0;
     }
     /* the start angles (Kinarm's L1Ang, L2Ang and their rates) as PlantUnit.initialize gives them */
@@ -573,7 +588,9 @@ int unit_set(Unit *u, ValueKind kind, const unsigned *vr, size_t n, const void *
 
 int unit_get_strings(Unit *u, const unsigned *vr, size_t n, const char **values)
 {
-    if (n && (!vr || !values))
+    if (n == 0)
+        return STATUS_OK;
+    if (!vr || !values)
         return say(u, STATUS_ERROR, "get string: NULL arrays for %zu values", n);
     for (size_t i = 0; i < n; ++i) {
         long k = index_of(u, vr[i]);
@@ -703,14 +720,15 @@ int unit_restore(Unit *u, const void *bytes, size_t size)
         }
     double time = head.time, x[4];
     memcpy(x, head.x, sizeof x);
-    double *keep = u->values;
+    double *keep = u->values, kept_time = u->time;
     u->values = saved;
     u->time = time;
     if (head.has_plant) {
         char why[1024];
         if (!u->plant || !same_key(u->key, wanted_key(u))) { /* the state's side, subject or solver: rebuilt */
             if (!build_plant(u, why, sizeof why)) {
-                u->values = keep;
+                u->values = keep; /* refused: nothing changed */
+                u->time = kept_time;
                 free(saved);
                 return say(u, STATUS_ERROR, "setFMUState: %s", why);
             }
