@@ -186,18 +186,16 @@ class Verification:
     summary: dict = field(default_factory=dict)
 
     def write(self, out: str | Path, force: bool = False) -> list[Path]:
-        """Write ``trials.csv`` and ``summary.json`` into folder `out` (kept unless `force`); returns their paths."""
-        from armrobot.errors import make_folder, refuse_overwrite
+        """Write ``trials.csv``, ``summary.json`` and the figures into folder `out`, as ``armrobot
+        verify`` does: an earlier run's results there are kept unless `force`, and replaced
+        together or not at all; returns the written paths (the two tables first)."""
+        from armrobot.errors import make_folder
         from armrobot.verification import report
 
         out = Path(out)
-        paths = [out / "trials.csv", out / "summary.json"]
-        for p in paths:
-            refuse_overwrite(p, force)
+        report.check_earlier(out, force, report.verify_figure)
         make_folder(out)  # a file in its place: one OutputError line, as the commands' --out
-        report.write_trials_csv(paths[0], self.trials)
-        report.write_summary(paths[1], self.summary)
-        return paths
+        return report.write_results(out, self.trials, self.summary)[0]
 
 
 def verify(paths: Iterable[str | Path] | None = None, model: str = "kinarm-exo", conditions: Sequence[int] = (1, 2, 3, 4),

@@ -218,11 +218,7 @@ def cmd_verify(args) -> int:
     files = trial_files(args.paths or [bundled_dir()], exclude=out)
     if not files:
         raise ArmrobotError(f"no trial files (.c3d, .csv, .mot, .sto) in {', '.join(map(str, args.paths))}")
-    earlier = [p for p in (out.glob("*") if out.is_dir() else [])
-               if p.name in ("trials.csv", "summary.json", "top_view.png") or p.name.startswith("condition")]
-    if earlier and not args.force:
-        raise ArmrobotError(f"{out}: holds results of an earlier run (e.g. {earlier[0].name}); use --force to overwrite")
-    targets = [out / n for n in ("trials.csv", "summary.json")]
+    report.check_earlier(out, args.force, report.verify_figure)
     print(report.setup_line(args.robot, args.model, args.plant, args.via_fmu))
     bar = dict(total=len(files), unit="trial", desc="verify", disable=None)
     good, failed = evaluate_trials(files, args.model, args.as_condition, conditions, args.side, args.robot,
@@ -241,12 +237,8 @@ def cmd_verify(args) -> int:
 
         print("\n".join(comparison(good)))
         print()
-    report.write_trials_csv(targets[0], good)
-    report.write_summary(targets[1], summary)
-    figures = report.figures(out, good)
-    view = report.top_view(out, good)
-    stale = report.remove_stale_figures(out, figures + ([view] if view else []))
-    print(f"{len(good)} trial(s) evaluated; wrote {targets[0]}, {targets[1]} and {len(figures) + bool(view)} figure(s) in {out}"
+    written, stale = report.write_results(out, good, summary)
+    print(f"{len(good)} trial(s) evaluated; wrote {written[0]}, {written[1]} and {len(written) - 2} figure(s) in {out}"
           + (f"; removed {len(stale)} figure(s) of the earlier run" if stale else ""))
     for r in good:
         for note in r.notes:
@@ -775,6 +767,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except ArmrobotError as e:
         print(f"armrobot: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:  # the machine's (a full disk, a quota, permissions) where no writer names its file itself
+        print(f"armrobot: error: {e.filename or 'armrobot'}: {e.strerror or e}", file=sys.stderr)
         return 2
 
 

@@ -5,11 +5,14 @@ sample or constraint at fault; the CLI prints it and exits with status 2.
 :func:`refuse_overwrite` and :func:`atomic_write` (together: :func:`write_file`) are the
 file rules of every writer: a user's file is replaced only with ``--force``, and only by a
 complete one; missing folders are created; a failure to write is one line naming the file.
+:func:`written_together` makes a run's files (tables and figures) replace the earlier ones
+together or not at all.
 """
 
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import os
 import tempfile
 from collections.abc import Callable, Iterator
@@ -56,20 +59,76 @@ def atomic_write(path: str | Path, suffix: str = "") -> Iterator[Path]:
     it was. `path`'s missing folders are created; a failure of its own (the folder, the
     temporary, the rename) is one :class:`OutputError` line naming `path`; refusing an existing
     `path` is the caller's (:func:`refuse_overwrite`). The temporary's name ends with `suffix`
-    (for writers that tell the format by the extension)."""
-    path = Path(path)
-    make_folder(path.parent, path)
-    with writing(path):
-        handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
-        os.close(handle)
-    temporary = Path(name)
+    (for writers that tell the format by the extension). Inside :func:`written_together`, the
+    rename waits for the end of that block."""
+    outputs = _OUTPUTS.get()
+    if outputs is None:
+        with written_together() as outputs:
+            yield outputs.temporary(Path(path), suffix)
+        return
+    temporary = outputs.temporary(Path(path), suffix)
     try:
         yield temporary
+    except BaseException:
+        outputs.drop(temporary)  # a failed file of a set is never renamed with the others
+        raise
+
+
+class _Outputs:
+    """The files of one :func:`written_together` block: (temporary, final path) pairs."""
+
+    def __init__(self) -> None:
+        self.staged: list[tuple[Path, Path]] = []
+
+    def temporary(self, path: Path, suffix: str) -> Path:
+        make_folder(path.parent, path)
         with writing(path):
-            temporary.chmod(0o666 & ~_umask())
-            temporary.replace(path)  # the complete file or none: nothing half-written under the user's name
-    finally:
+            handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+            os.close(handle)
+        self.staged.append((Path(name), path))
+        return Path(name)
+
+    def drop(self, temporary: Path) -> None:
+        self.staged = [(t, p) for t, p in self.staged if t != temporary]
         temporary.unlink(missing_ok=True)
+
+    def commit(self) -> None:
+        mode = 0o666 & ~_umask()
+        for temporary, path in self.staged:
+            with writing(path):
+                temporary.chmod(mode)
+                temporary.replace(path)  # the complete file or none: nothing half-written under the user's name
+
+    def discard(self) -> None:
+        for temporary, _ in self.staged:
+            temporary.unlink(missing_ok=True)
+
+
+_OUTPUTS: contextvars.ContextVar[_Outputs | None] = contextvars.ContextVar("armrobot_outputs", default=None)
+
+
+@contextlib.contextmanager
+def written_together() -> Iterator["_Outputs"]:
+    """Every file written in the block through :func:`atomic_write` (so :func:`write_file`) goes
+    to a temporary beside it, and all are renamed to their names only when the block ends
+    without error: a run's outputs (tables, figures) replace an earlier run's together or not at
+    all, so a failed write never leaves new tables beside old figures. A block inside another
+    is part of the outer one."""
+    outer = _OUTPUTS.get()
+    if outer is not None:
+        yield outer
+        return
+    outputs = _Outputs()
+    token = _OUTPUTS.set(outputs)
+    try:
+        yield outputs
+        _OUTPUTS.reset(token)
+        token = None
+        outputs.commit()
+    finally:
+        if token is not None:
+            _OUTPUTS.reset(token)
+        outputs.discard()
 
 
 def write_file(path: str | Path, write: Callable[[Path], object], force: bool = False, suffix: str = "") -> Path:

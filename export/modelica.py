@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import OutputExistsError, make_folder, writing
+from armrobot.errors import OutputExistsError, make_folder, write_file, written_together
 from armrobot.models.description import ModelDescription
 from armrobot.models.interfaces import GROUND, Frame
 from armrobot.models.joints import ROTATION, TRANSLATION, Coordinate, Joint
@@ -619,9 +619,7 @@ def export_modelica(desc: ModelDescription, out: str | Path, force: bool = False
     if out.exists() and any(out.iterdir()) and not force:
         raise OutputExistsError(f"{out}: exists and is not empty; use --force to overwrite")
     make_folder(out)  # a file in the way or no permission: one line naming the folder
-    written = []
-    for name, text in files.items():
-        with writing(out / name):
-            (out / name).write_text(text)
-        written.append(out / name)
-    return written
+    with written_together():  # the package's files replace an earlier export's together or not at all
+        for name, text in files.items():
+            write_file(out / name, lambda temporary, text=text: temporary.write_text(text), force=True)
+    return [out / name for name in files]

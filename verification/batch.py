@@ -6,11 +6,18 @@ and any number of times, and the results, returned in the order of the jobs, do 
 depend on the engine: ``--jobs 1``, ``--jobs N`` (local processes) and ``--dask ADDRESS``
 give the same values.
 
+Every job runs in a worker process, ``--jobs 1`` too, so that a job whose process dies (a
+crash in a library, e.g. the c3d reader on a damaged file, or a kill by the out-of-memory
+killer) cannot take the batch down: the jobs that were running when a worker died are run
+again, each in a process of its own; one that dies there too is reported through
+``crashed(job, why)``, and the other jobs are finished.
+
 Dask: ``"local"`` starts a :class:`distributed.LocalCluster` of worker processes on this
 machine (bound to 127.0.0.1, no dashboard) and closes it afterwards; any other address
 (``tcp://host:8786``) is a running ``dask.distributed`` scheduler, whose workers need
 armrobot installed. A worker lost mid-run has its jobs resubmitted by the scheduler
-(each job is one task with a key derived from its inputs); a job that raises is retried
+(each job is one task with a key derived from its inputs); a job whose workers keep dying
+(``KilledWorker``) is reported through ``crashed``; a job that raises is retried
 ``RETRIES`` times before its error is raised here.
 """
 
@@ -18,17 +25,20 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import socket
 import sys
 from contextlib import contextmanager
-from typing import Any, Callable, Iterable, Iterator
+from typing import Any, Callable, Generator, Iterable, Iterator
 
 from armrobot.errors import ArmrobotError
 
 LOCAL = "local"
 RETRIES = 2            # an exception in a job (not a lost worker: that is resubmitted anyway)
 LOCAL_WORKERS = 2      # --dask local: one single-threaded worker process per core of a 2-core machine
+LOCAL_ALLOWED_FAILURES = 1  # --dask local: a task whose worker dies runs once more; dying again, it is reported
 Progress = Callable[[Iterable], Iterable]
+Crashed = Callable[[Any, str], Any]  # (job, how its process died) -> the job's result
 
 
 def report_errors(messages: Iterable[str]) -> None:
@@ -46,38 +56,140 @@ def require_success(succeeded: int, errors: Iterable[str], line: str) -> None:
 
 
 def run(function: Callable[[Any], Any], jobs: list, processes: int = 1, dask: str | None = None,
-        progress: Progress | None = None) -> list:
-    """``[function(j) for j in jobs]``, on `processes` local processes or the Dask scheduler `dask`.
+        progress: Progress | None = None, crashed: Crashed | None = None) -> list:
+    """``[function(j) for j in jobs]``, on `processes` local worker processes or the Dask scheduler `dask`.
 
     `function` must be importable by name (a module-level function) and each job
     picklable; `progress` wraps the iterable of completed jobs (e.g. a tqdm bar).
+    `crashed(job, why)` is the result of a job whose process died running it, alone too
+    (`why` says how, e.g. ``SIGSEGV``); without it such a job raises ArmrobotError.
     """
     progress = progress or (lambda xs: xs)
+    crashed = crashed or _refuse_crashed
     if processes < 1:
         raise ArmrobotError(f"--jobs: expected a number of processes of at least 1, got {processes}")
     if dask is not None:
         if processes > 1:
             raise ArmrobotError(f"--jobs {processes} and --dask {dask}: give one (the cluster sets its own workers)")
         with dask_client(dask) as client:
-            return on_dask(client, function, jobs, progress)
-    if processes == 1 or len(jobs) < 2:
-        return [function(j) for j in progress(jobs)]
+            return on_dask(client, function, jobs, progress, crashed=crashed)
+    results: list = [None] * len(jobs)
+    for k, result in progress(on_processes(function, jobs, processes, crashed)):
+        results[k] = result
+    return results
+
+
+def _refuse_crashed(job, why: str):
+    raise ArmrobotError(f"a batch job's process died ({why}): {job!r}")
+
+
+def on_processes(function: Callable[[Any], Any], jobs: list, processes: int, crashed: Crashed
+                 ) -> Iterator[tuple[int, Any]]:
+    """(job index, result) of every job as it completes, on `processes` worker processes.
+
+    When a worker dies the pool breaks (:class:`~concurrent.futures.process.BrokenProcessPool`
+    hears of it, where a multiprocessing.Pool would wait forever): the jobs the pool held then
+    are each run again in a process of their own (:func:`alone`), where a job whose process dies
+    again gets ``crashed(job, why)``; the jobs not handed out yet go to a new pool."""
+    waiting = list(range(len(jobs)))
+    while waiting:
+        suspects, waiting = yield from _pool(function, jobs, waiting, processes)
+        for k in suspects:
+            yield k, alone(function, jobs[k], crashed)
+
+
+def _pool(function, jobs: list, indices: list[int], processes: int
+          ) -> Generator[tuple[int, Any], None, tuple[list[int], list[int]]]:
+    """Run jobs `indices` on a pool, yielding (index, result). The pool holds one job per worker
+    (a job is handed out as another completes), so that when it breaks the jobs it held are the
+    only suspects: returns (those, the jobs not handed out), both empty when it did not break."""
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    queue, held, lost = list(reversed(indices)), {}, []
+
+    def hand_out() -> None:
+        while queue and not lost and len(held) < processes:
+            try:
+                held[pool.submit(function, jobs[queue[-1]])] = queue[-1]
+            except BrokenProcessPool:  # it broke since the last wait: the held jobs will say so
+                return
+            queue.pop()
+
+    with ProcessPoolExecutor(min(processes, len(indices)), mp_context=_spawn()) as pool:
+        hand_out()
+        while held:
+            done, _ = wait(held, return_when=FIRST_COMPLETED)
+            for future in done:
+                k = held.pop(future)
+                if isinstance(future.exception(), BrokenProcessPool):
+                    lost.append(k)
+                else:
+                    yield k, future.result()  # a job's own exception is raised, as without a crash
+            hand_out()
+    return sorted(lost), list(reversed(queue))
+
+
+def alone(function: Callable[[Any], Any], job, crashed: Crashed):
+    """`function(job)` in a process of its own; ``crashed(job, why)`` if that process dies."""
+    context = _spawn()
+    receive, send = context.Pipe(duplex=False)
+    worker = context.Process(target=_send_result, args=(send, function, job), daemon=True)
+    worker.start()
+    send.close()  # the worker holds the only writing end: its death ends the wait below
+    try:
+        ok, value = receive.recv()
+    except EOFError:
+        worker.join()
+        return crashed(job, _death(worker.exitcode))
+    finally:
+        receive.close()
+    worker.join()
+    if not ok:
+        raise value
+    return value
+
+
+def _send_result(send, function, job) -> None:
+    try:
+        result = (True, function(job))
+    except BaseException as e:  # raised in the batch's process, as a pool would
+        result = (False, e)
+    send.send(result)
+    send.close()
+
+
+def _death(exitcode: int | None) -> str:
+    """How a worker process ended, for messages: ``SIGSEGV``, ``SIGKILL``, ``exit status 1``."""
+    if exitcode is not None and exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = f"signal {-exitcode}"
+        return name + {"SIGSEGV": ": a crash", "SIGKILL": ": killed, e.g. by the out-of-memory killer",
+                       "SIGBUS": ": a crash", "SIGABRT": ": aborted"}.get(name, "")
+    return f"exit status {exitcode}"
+
+
+def _spawn():
     from multiprocessing import get_context
 
-    with get_context("spawn").Pool(min(processes, len(jobs))) as pool:
-        return list(progress(pool.imap(function, jobs)))
+    return get_context("spawn")  # fresh interpreters: no state of this process's threads or plants
 
 
 def on_dask(client, function: Callable[[Any], Any], jobs: list, progress: Progress | None = None,
-            on_result: Callable[[int], None] | None = None) -> list:
+            on_result: Callable[[int], None] | None = None, crashed: Crashed | None = None) -> list:
     """Run the jobs as tasks of `client`'s cluster; results in job order.
 
-    `on_result(n)` is called after the n-th completed job (n from 1), e.g. to report.
+    `on_result(n)` is called after the n-th completed job (n from 1), e.g. to report;
+    a job whose workers all died running it (``KilledWorker``) gets ``crashed(job, why)``.
     """
     from dask.base import tokenize
     from distributed import as_completed
+    from distributed.scheduler import KilledWorker
 
     progress = progress or (lambda xs: xs)
+    crashed = crashed or _refuse_crashed
     # one key per job, from its inputs: a resubmitted or retried job is the same task
     keys = [f"armrobot-job-{i}-{tokenize(function.__module__, function.__qualname__, job)}"
             for i, job in enumerate(jobs)]
@@ -85,7 +197,12 @@ def on_dask(client, function: Callable[[Any], Any], jobs: list, progress: Progre
     order = {f.key: i for i, f in enumerate(futures)}
     results: list = [None] * len(jobs)
     for n, future in enumerate(progress(as_completed(futures)), start=1):
-        results[order[future.key]] = future.result()
+        k = order[future.key]
+        try:
+            results[k] = future.result()
+        except KilledWorker as e:
+            results[k] = crashed(jobs[k], f"KilledWorker: {e.allowed_failures + 1} Dask workers died running it, "
+                                          "a crash or a memory limit")
         if on_result:
             on_result(n)
     return results
@@ -98,9 +215,16 @@ def dask_client(address: str, timeout: float = 10.0) -> Iterator:
     from distributed import Client, LocalCluster
 
     if address == LOCAL:
-        # the workers start with no tasks; 127.0.0.1 keeps the cluster off the network
-        with LocalCluster(n_workers=min(LOCAL_WORKERS, os.cpu_count() or 1), threads_per_worker=1, processes=True,
-                          host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+        import dask
+
+        # the workers start with no tasks; 127.0.0.1 keeps the cluster off the network; a worker holds
+        # only the task it runs, so that a worker's death makes only that task suspect, and a task whose
+        # worker dies is run once more (LOCAL_ALLOWED_FAILURES), as a local process's would be
+        settings = {"distributed.scheduler.worker-saturation": 1.0,
+                    "distributed.scheduler.allowed-failures": LOCAL_ALLOWED_FAILURES}
+        with dask.config.set(settings), \
+                LocalCluster(n_workers=min(LOCAL_WORKERS, os.cpu_count() or 1), threads_per_worker=1, processes=True,
+                             host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
                 Client(cluster) as client:
             yield client
         return

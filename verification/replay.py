@@ -32,16 +32,18 @@ import numpy as np
 
 from armrobot.data.conventions import joint_angles
 from armrobot.data.files import read_trial, trial_files
-from armrobot.errors import ArmrobotError, check_out_folder, make_folder
+from armrobot.errors import ArmrobotError, check_out_folder, make_folder, written_together
 
 from . import batch
-from .report import pyplot, save_figure, write_summary, write_trials_csv
-from .verification import JOINTS, TrialResult, metrics, stats
+from .report import check_earlier, pyplot, remove_stale_figures, save_figure, write_summary, write_trials_csv
+from .verification import JOINTS, TrialResult, crashed_trial, metrics, stats
 
 KINDS = ("pd", "assist-as-needed")
 REFERENCE_TOLERANCE = 0.5  # deg: a controller FMU's own reference this far from a trial's angles is not that trial's
 KP, KD = 200.0, 5.0  # replay gains: the condition-1 trials tracked to ~0.06° RMSE (see the README)
 METRICS = ("rmse", "pct_rmse", "r", "peak", "rms")  # trials.csv: verify's columns plus peak and rms
+FIGURE_SUFFIX = "_replay.png"  # condition<N>_replay.png: one figure per condition
+FIGURES = tuple(f"condition{c}{FIGURE_SUFFIX}" for c in (0, 1, 2, 3, 4))  # 0: trials that do not say their condition
 
 
 def _controller(spec: str, trial_path: Path, kp: float, kd: float, folder: Path):
@@ -242,7 +244,7 @@ def figures(out: Path, results: list[TrialResult]) -> list[Path]:
         for ax in axes.flat:
             ax.grid(alpha=0.3)
         written.append(save_figure(fig, f"Condition {c}: replay of {Path(r.file).name}",
-                                   out / f"condition{c}_replay.png"))
+                                   out / f"condition{c}{FIGURE_SUFFIX}"))
     return written
 
 
@@ -258,10 +260,7 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
     check_out_folder(out)
     with_arm = check_plant(plant)
     check_controller(controller, plant)
-    earlier = [p for p in (out.glob("*") if out.is_dir() else []) if p.name in ("trials.csv", "summary.json")
-               or p.name.endswith("_replay.png")]
-    if earlier and not force:
-        raise ArmrobotError(f"{out}: holds results of an earlier replay (e.g. {earlier[0].name}); use --force")
+    check_earlier(out, force, lambda name: name.endswith(FIGURE_SUFFIX), "replay")
     files = trial_files(paths, exclude=out)
     if not files:
         raise ArmrobotError(f"no trial files in {', '.join(map(str, paths))}")
@@ -269,19 +268,21 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
 
     jobs = [(str(f), str(plant), controller, kp, kd, ordering) for f in files]
     done = batch.run(replay_job, jobs, processes, dask,
-                     lambda xs: tqdm(xs, total=len(jobs), unit="trial", desc="replay", disable=None))
+                     lambda xs: tqdm(xs, total=len(jobs), unit="trial", desc="replay", disable=None), crashed_trial)
     results = [r for r in done if r.error is None]
     failed = [r.error for r in done if r.error is not None]
     batch.require_success(len(results), failed, f"no trial replayed: all {len(failed)} failed; nothing written to {out}")
     make_folder(out, f"--out {out}")
     summary = summarise(results)
-    write_trials_csv(out / "trials.csv", results, METRICS)
-    write_summary(out / "summary.json", summary)
-    written = figures(out, results)
+    with written_together():  # the earlier replay's files are replaced together or not at all
+        write_trials_csv(out / "trials.csv", results, METRICS)
+        write_summary(out / "summary.json", summary)
+        written = figures(out, results)
+    stale = remove_stale_figures(out, written, FIGURES)
     for line in table(summary):
         print(line)
     print(f"{len(results)} trial(s) replayed; wrote {out / 'trials.csv'}, {out / 'summary.json'} and "
-          f"{len(written)} figure(s)")
+          f"{len(written)} figure(s)" + (f"; removed {len(stale)} figure(s) of the earlier replay" if stale else ""))
     _warn_own_reference(controller, results)
     coupled = [r for r in results if r.condition in (2, 3, 4)]
     if coupled and not with_arm:  # the arm's loads are missing from such a replay

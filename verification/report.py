@@ -5,8 +5,11 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
+
+from armrobot.errors import ArmrobotError, write_file, written_together
 
 from .verification import (JOINTS, STUDY_VALIDATION_R, STUDY_VALIDATION_RMSE_NM, STUDY_VERIFICATION_R,
                            STUDY_VERIFICATION_RMSE_DEG, TrialResult)
@@ -43,20 +46,57 @@ def table(summary: dict, section: str) -> list[str]:
 
 def write_trials_csv(path: Path, results: list[TrialResult], metrics: tuple[str, ...] = ("rmse", "pct_rmse", "r")
                      ) -> None:
-    """One row per trial × kind × joint: file, condition, kind, joint and `metrics` (empty where a row has none)."""
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["file", "condition", "kind", "joint", *metrics])
-        for r in results:
-            if r.error is None:
-                for row in r.rows:
-                    w.writerow([r.file, r.condition, row["kind"], row["joint"],
-                                *[repr(row[m]) if m in row else "" for m in metrics]])
+    """One row per trial × kind × joint: file, condition, kind, joint and `metrics` (empty where a row has none);
+    written whole or not at all (:func:`~armrobot.errors.write_file`; an earlier file is the caller's to refuse)."""
+    def write(temporary: Path) -> None:
+        with temporary.open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["file", "condition", "kind", "joint", *metrics])
+            for r in results:
+                if r.error is None:
+                    for row in r.rows:
+                        w.writerow([r.file, r.condition, row["kind"], row["joint"],
+                                    *[repr(row[m]) if m in row else "" for m in metrics]])
+
+    write_file(path, write, force=True)
 
 
 def write_summary(path: Path, summary: dict) -> None:
-    """summary.json: mean and SD per section, condition, joint and metric (n alongside)."""
-    path.write_text(json.dumps(summary, indent=1) + "\n")
+    """summary.json: mean and SD per section, condition, joint and metric (n alongside), written whole or not at all."""
+    text = json.dumps(summary, indent=1) + "\n"
+    write_file(path, lambda temporary: temporary.write_text(text), force=True)
+
+
+TABLES = ("trials.csv", "summary.json")  # what a verify or replay run writes besides its figures
+
+
+def check_earlier(out: Path, force: bool, figures: Callable[[str], bool], what: str = "run") -> None:
+    """Refuse, unless `force`, a folder `out` that holds an earlier `what`'s results: its
+    :data:`TABLES` or a file whose name `figures` takes for one of its figures."""
+    earlier = [p for p in (out.glob("*") if out.is_dir() else []) if p.name in TABLES or figures(p.name)]
+    if earlier and not force:
+        raise ArmrobotError(f"{out}: holds results of an earlier {what} (e.g. {earlier[0].name}); use --force to "
+                            "overwrite")
+
+
+def verify_figure(name: str) -> bool:
+    """Whether a file name in a verify folder counts as an earlier run's figure (:func:`check_earlier`)."""
+    return name == TOP_VIEW or name.startswith("condition")
+
+
+def write_results(out: Path, results: list[TrialResult], summary: dict) -> tuple[list[Path], list[Path]]:
+    """A verify run's trials.csv, summary.json, figures and top view in `out`, replacing an
+    earlier run's together or not at all (:func:`~armrobot.errors.written_together`: a failed
+    write leaves the earlier files whole, never new tables beside old figures); then the
+    earlier run's figures this one did not draw again are removed. (written, removed) paths."""
+    tables = [out / name for name in TABLES]
+    with written_together():
+        write_trials_csv(tables[0], results)
+        write_summary(tables[1], summary)
+        drawn = figures(out, results)
+        view = top_view(out, results)
+    written = tables + drawn + ([view] if view else [])
+    return written, remove_stale_figures(out, written)
 
 
 def pyplot():
@@ -70,11 +110,13 @@ def pyplot():
 
 
 def save_figure(fig, title: str, path: Path) -> Path:
-    """Give `fig` its title, lay it out, write it to `path` (PNG, 100 dpi), close it; `path`."""
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    pyplot().close(fig)
+    """Give `fig` its title, lay it out, write it to `path` (PNG, 100 dpi; whole or not at all), close it; `path`."""
+    try:
+        fig.suptitle(title)
+        fig.tight_layout()
+        write_file(path, lambda temporary: fig.savefig(temporary, dpi=100, format="png"), force=True, suffix=".png")
+    finally:
+        pyplot().close(fig)
     return path
 
 
@@ -120,12 +162,12 @@ TOP_VIEW = "top_view.png"  # :func:`top_view`'s figure
 FIGURES = tuple(figure_name(c, kind) for kind in ("angle", "torque") for c in (1, 2, 3, 4)) + (TOP_VIEW,)
 
 
-def remove_stale_figures(out: Path, written: list[Path]) -> list[Path]:
-    """Remove the figures an earlier verify run left in `out` that this run did not write again
-    (only :data:`FIGURES`' names: nothing else in the folder is touched), so that every figure
-    there belongs to the tables beside it; the removed paths."""
+def remove_stale_figures(out: Path, written: list[Path], names: tuple[str, ...] = FIGURES) -> list[Path]:
+    """Remove the figures an earlier run left in `out` that this run did not write again
+    (only `names`, a run's figure names, default verify's :data:`FIGURES`: nothing else in the
+    folder is touched), so that every figure there belongs to the tables beside it; the removed paths."""
     kept = {Path(p).name for p in written}
-    stale = [out / name for name in FIGURES if name not in kept and (out / name).is_file()]
+    stale = [out / name for name in names if name not in kept and (out / name).is_file()]
     for path in stale:
         path.unlink()
     return stale

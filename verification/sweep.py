@@ -25,14 +25,14 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from armrobot.errors import ArmrobotError, refuse_overwrite
+from armrobot.errors import ArmrobotError, write_file
 from armrobot.models.arms.anthropometry import Subject
 from armrobot.models.description import ModelDescription, read_json_object
 from armrobot.models.forces import JointFriction
 from armrobot.names import did_you_mean
 
 from . import batch
-from .verification import TrialResult, check_robot, evaluate
+from .verification import TrialResult, check_robot, crashed_trial, evaluate
 
 SUBJECT_FIELDS = {"sex": str, "height": float, "mass": float}
 FRICTION_KINDS = ("viscous", "coulomb")
@@ -176,26 +176,28 @@ def run(spec: SweepSpec, files: list[Path], processes: int = 1, dask: str | None
     """Every (point, trial result) of the sweep, in point-then-file order (errors kept, with their message)."""
     points = spec.points()  # an empty grid gives one point, {}: the nominal model
     jobs = [(str(f), spec.model, spec.conditions, spec.robot, tuple(p.items())) for p in points for f in files]
-    results = batch.run(evaluate_point, jobs, processes, dask, progress)
+    results = batch.run(evaluate_point, jobs, processes, dask, progress, crashed_trial)
     return [(dict(job[4]), r) for job, r in zip(jobs, results) if r is not None]
 
 
 def write_table(path: Path, names: list[str], rows: list[tuple[dict, TrialResult]], force: bool = False) -> int:
     """sweep.csv: one row per point × trial × kind × joint (point index, the grid values, file,
     condition, kind, joint, rmse, pct_rmse, r); returns the number of rows."""
-    refuse_overwrite(path, force)
     index: dict[str, int] = {}
-    count = 0
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["point", *names, "file", "condition", "kind", "joint", "rmse", "pct_rmse", "r"])
-        for point, result in rows:
-            k = index.setdefault(json.dumps(point, sort_keys=True), len(index))
-            for row in result.rows:
-                w.writerow([k, *(point.get(n, "") for n in names), result.file, result.condition, row["kind"],
-                            row["joint"], repr(row["rmse"]), repr(row["pct_rmse"]), repr(row["r"])])
-                count += 1
-    return count
+    table = []
+    for point, result in rows:
+        k = index.setdefault(json.dumps(point, sort_keys=True), len(index))
+        table += [[k, *(point.get(n, "") for n in names), result.file, result.condition, row["kind"], row["joint"],
+                   repr(row["rmse"]), repr(row["pct_rmse"]), repr(row["r"])] for row in result.rows]
+
+    def write(temporary: Path) -> None:
+        with temporary.open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["point", *names, "file", "condition", "kind", "joint", "rmse", "pct_rmse", "r"])
+            w.writerows(table)
+
+    write_file(path, write, force)  # whole or not at all: an earlier sweep.csv stays until the new one is complete
+    return len(table)
 
 
 def summary_lines(names: list[str], rows: list[tuple[dict, TrialResult]]) -> list[str]:

@@ -38,7 +38,7 @@ from armrobot.controllers import PositionController, Reference
 from armrobot.data import c3dfile
 from armrobot.data.reach import minimum_jerk
 from armrobot.data.trial import Trial, channel
-from armrobot.errors import OutputExistsError
+from armrobot.errors import OutputExistsError, make_folder, written_together
 from armrobot.models import library
 from armrobot.models.arms.anthropometry import Subject, segment
 from armrobot.models.forces import JointFriction
@@ -225,7 +225,7 @@ def session_for(condition: int, rng: np.random.Generator, params) -> dict:
 def generate(out_dir: str | Path, force: bool = False, only: list[str] | None = None, progress=None) -> list[Path]:
     """Write the 96 trials to `out_dir` (existing files need `force`); `only` limits to file names."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_folder(out_dir)  # a file in the way or no permission: one OutputError line naming the folder
     params = robot_parameters()
     models = truth_descriptions(params)
     rng = np.random.default_rng(SEED)
@@ -234,16 +234,18 @@ def generate(out_dir: str | Path, force: bool = False, only: list[str] | None = 
     existing = [p.filename for p in todo if (out_dir / p.filename).exists() and (only is None or p.filename in only)]
     if existing and not force:
         raise OutputExistsError(f"{out_dir}: {len(existing)} trial file(s) exist (e.g. {existing[0]}); use --force")
-    for plan in (progress(todo) if progress else todo):
-        if plan.condition not in sessions:
-            sessions[plan.condition] = session_for(plan.condition, rng, params)
-        trial_rng = np.random.default_rng([SEED, plan.condition, plan.target, plan.repetition, plan.segment == "in"])
-        if only is not None and plan.filename not in only:
-            continue
-        trial = simulate_trial(plan, trial_rng, sessions[plan.condition], models)
-        path = out_dir / plan.filename
-        c3dfile.write(path, trial, force=True, description=__doc__.split("\n\n")[1].replace("\n", " "))
-        written.append(path)
+    with written_together():  # the set replaces an earlier one whole: never a mix of old and new trials
+        for plan in (progress(todo) if progress else todo):
+            if plan.condition not in sessions:
+                sessions[plan.condition] = session_for(plan.condition, rng, params)
+            trial_rng = np.random.default_rng([SEED, plan.condition, plan.target, plan.repetition,
+                                               plan.segment == "in"])
+            if only is not None and plan.filename not in only:
+                continue
+            trial = simulate_trial(plan, trial_rng, sessions[plan.condition], models)
+            path = out_dir / plan.filename
+            c3dfile.write(path, trial, force=True, description=__doc__.split("\n\n")[1].replace("\n", " "))
+            written.append(path)
     return written
 
 

@@ -134,8 +134,15 @@ def evaluate_trials(files: list[Path], model: str, as_condition: int | None, con
     else:
         job = evaluate_job
     work = [(str(f), model, as_condition, tuple(conditions), side, robot, plant) for f in files]
-    results = [r for r in batch.run(job, work, jobs, dask, progress) if r is not None]
+    results = [r for r in batch.run(job, work, jobs, dask, progress, crashed_trial) if r is not None]
     return [r for r in results if not r.error], [r for r in results if r.error]
+
+
+def crashed_trial(job: tuple, why: str) -> TrialResult:
+    """The result of a batch job (its first field the trial's path) whose process died running it
+    (:func:`.batch.run`'s `crashed`): failed, naming the file and how the process ended."""
+    return TrialResult(str(job[0]), 0, error=f"{job[0]}: the process evaluating this trial died ({why}); "
+                                             "the other trials were evaluated")
 
 
 def job_options(job: tuple) -> dict:
