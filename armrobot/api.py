@@ -105,7 +105,8 @@ def inverse(target: ModelDescription | Plant, time: np.ndarray, angles: Series, 
     are (:func:`armrobot.data.trial.checked_series`): a TrialError names the argument, key and sample.
     """
     time = _checked_time("inverse", time)
-    angles, rates, accelerations = (checked_series(f"inverse: {name}", time, series, ANGLE_KEYS)
+    angles, rates, accelerations = (checked_series(f"inverse: {name}", time, series, ANGLE_KEYS,
+                                                   angles=name == "angles")  # rates keyed by their angle
                                     for name, series in (("angles", angles), ("rates", rates),
                                                          ("accelerations", accelerations)))
     plant = _plant(target)

@@ -131,11 +131,13 @@ def infer_side(channels: dict, source: str) -> str:
     return sides[0]
 
 
-def checked_series(source: str, time, series: dict | None, keys: tuple[str, ...], required: bool = True) -> dict | None:
+def checked_series(source: str, time, series: dict | None, keys: tuple[str, ...], required: bool = True,
+                   angles: bool = True) -> dict | None:
     """`series` ({key: samples at `time`}) checked as a trial's channels are: `time` (s)
     finite and strictly increasing, each of `keys` present (unless not `required`: then
-    those given), as long as `time`, finite and, for an angle (``…Ang``), in rad. Unknown
-    keys are refused. Errors name `source` (e.g. ``inverse: angles``), the key and sample."""
+    those given), as long as `time`, finite and, for angles (``…Ang`` keys, unless `angles` is
+    false: rates or accelerations keyed by their angle), in rad. Unknown keys are refused.
+    Errors name `source` (e.g. ``inverse: angles``), the key and sample."""
     if series is None:
         return None
     unknown = sorted(set(series) - set(keys))
@@ -146,6 +148,10 @@ def checked_series(source: str, time, series: dict | None, keys: tuple[str, ...]
         raise TrialError(f"{source}: missing key {missing[0]!r} (expected {', '.join(keys)})")
     present = {k: np.atleast_1d(np.asarray(series[k], dtype=float)) for k in keys if k in series}
     trial = Trial(time, present, source=source)
+    if not angles:  # a rate of 10 rad/s is a fast reach, not degrees: finite is what is asked of it
+        for k, values in trial.channels.items():
+            check_samples(source, k, values, trial.time)
+        return dict(trial.channels)
     return {k: trial.get(k) for k in present}
 
 
