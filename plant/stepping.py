@@ -197,6 +197,7 @@ class SteppingPlant:
         self._solver = exu.MainSolverImplicitSecondOrder()
         self.settings = self._settings()
         self.time = 0.0
+        self._clock_offset = 0.0  # Exudyn's time = self.time - this (<= 0): see set_state
         self._initialized = False
         self._map: tuple[np.ndarray, np.ndarray] | None = None  # restart's acceleration map: (its pose, G)
 
@@ -336,8 +337,10 @@ class SteppingPlant:
         if a is not None:
             data.SetODE2Coordinates_tt(np.asarray(a, dtype=float)[self.free].tolist(), initial)
         self.settings.timeIntegration.generalizedAlpha.computeInitialAccelerations = a is None
-        self.settings.timeIntegration.startTime = float(time)
-        self.settings.timeIntegration.endTime = float(time) + 1e9
+        # Exudyn's clock cannot go below 0: a negative start runs it from 0 (the plant is time-invariant)
+        self._clock_offset = min(0.0, float(time))
+        self.settings.timeIntegration.startTime = float(time) - self._clock_offset
+        self.settings.timeIntegration.endTime = float(time) - self._clock_offset + 1e9
         with quiet():
             if self._initialized:  # only the initial conditions (about a quarter of a full initialisation)
                 self._solver.InitializeSolverInitialConditions(self.mbs, self.settings)
@@ -431,7 +434,8 @@ class SteppingPlant:
         steps = steps or equal_steps(duration, self.max_step)
         it = self._solver.it
         # Exudyn's step times are start + k·h within one call: the call starts at the current time
-        it.startTime, it.endTime, it.maxStepSize = self.time, self.time + duration, duration / steps
+        start = self.time - self._clock_offset
+        it.startTime, it.endTime, it.maxStepSize = start, start + duration, duration / steps
         with quiet():
             ok = self._solver.SolveSteps(self.mbs, self.settings)
         if not ok:  # the next set_state initialises afresh
