@@ -43,7 +43,7 @@ from armrobot.cosim.system import ComponentSpec, System
 from armrobot.cosim.wiring import system_of
 from armrobot.data.conventions import ANGLE_KEYS, TORQUE_KEYS, angles_from_kinarm, angles_to_kinarm, torques_from_kinarm, torques_to_kinarm
 from armrobot.data.trial import Trial, checked_point, checked_series
-from armrobot.errors import TrialError
+from armrobot.errors import ArmrobotError, TrialError
 from armrobot.fmu.builder import build_fmu
 from armrobot.fmu.controllers import build_controller_fmu
 from armrobot.models import library
@@ -52,7 +52,7 @@ from armrobot.models.description import ModelDescription
 from armrobot.plant import channels
 from armrobot.plant.audit import DofAudit, audit
 from armrobot.plant.control import closed_loop
-from armrobot.plant.dynamics import forward_dynamics
+from armrobot.plant.dynamics import check_mass, forward_dynamics
 from armrobot.plant.motion import DEFAULT_CUTOFF_HZ
 from armrobot.plant.reduced_plant import use
 from armrobot.plant.replay import coupled_outputs, initial_state, motion_from_torques, motor_torques
@@ -117,7 +117,20 @@ def inverse(target: ModelDescription | Plant, time: np.ndarray, angles: Series, 
     out.update({k: v for k, v in torques.items() if k.endswith("_torque")})
     if any(c.name.startswith("arm.") for c in plant.description.coordinates):
         out.update(coupled_outputs(plant, result))
+    _check_finite("inverse", plant, result.motion.q, time, out)
     return out
+
+
+def _check_finite(where: str, plant: Plant, q: np.ndarray, time: np.ndarray, results: Series) -> None:
+    """Refuse a result that is not a number: the model's fault if it has no mass to move (naming its
+    file), else one line naming the result and the first such sample."""
+    for name, values in results.items():
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            k = int(bad[0])
+            check_mass(plant, q[k])
+            raise ArmrobotError(f"{plant.description.label}: {where}: {name} is not a finite number at sample {k} "
+                                f"(t = {time[k]:g} s)")
 
 
 def forward(target: ModelDescription | Plant, time: np.ndarray, torques: Series | None = None,
@@ -148,21 +161,40 @@ def forward(target: ModelDescription | Plant, time: np.ndarray, torques: Series 
     start_state = initial_state(plant) if start is None else initial_state(
         plant, angles_to_kinarm(dict(start[0]), convention), angles_to_kinarm(dict(start[1]), convention))
     kinarm = torques_to_kinarm(dict(torques), convention) if torques else {}
-    if controllers:
-        desc = plant.description
-        pre = channels.robot_prefix(desc)
-        loads = channels.loads_from_channel_torques(desc, {pre + k: v for k, v in kinarm.items()})
-        motion = forward_dynamics(plant, time, loads, *start_state, max_step=max_step,
-                                  controller=closed_loop(plant, list(controllers)))
-        values = {n: motion.q[:, i] for i, n in enumerate(plant.names)}
-        angles = channels.angles(desc, values, [o.name for o in desc.outputs if o.kind == "angle"])
-        outputs = {k[len(pre):] if pre and k.startswith(pre) else k: v for k, v in angles.items()}
-    else:
-        zero = np.zeros_like(time)
-        _, outputs = motion_from_torques(plant, time, {k: kinarm.get(k, zero) for k in ("motor1", "motor2")},
-                                         start_state)
+    try:
+        if controllers:
+            desc = plant.description
+            pre = channels.robot_prefix(desc)
+            loads = channels.loads_from_channel_torques(desc, {pre + k: v for k, v in kinarm.items()})
+            motion = forward_dynamics(plant, time, loads, *start_state, max_step=max_step,
+                                      controller=closed_loop(plant, _checked_controllers(plant, controllers)))
+            values = {n: motion.q[:, i] for i, n in enumerate(plant.names)}
+            angles = channels.angles(desc, values, [o.name for o in desc.outputs if o.kind == "angle"])
+            outputs = {k[len(pre):] if pre and k.startswith(pre) else k: v for k, v in angles.items()}
+        else:
+            zero = np.zeros_like(time)
+            _, outputs = motion_from_torques(plant, time, {k: kinarm.get(k, zero) for k in ("motor1", "motor2")},
+                                             start_state)
+    except ArmrobotError:
+        check_mass(plant, start_state[0])  # a model with no mass to move: the description's fault, said so
+        raise
     outputs.update(angles_from_kinarm({k: outputs[k] for k in ("L1Ang", "L2Ang")}, convention))
     return outputs
+
+
+def _checked_controllers(plant: Plant, controllers: Sequence[Controller]) -> list:
+    """`controllers`, each of whose inputs is checked to be a variable of `plant` before the run
+    (ArmrobotError naming the controller, the variable and close names)."""
+    from armrobot.names import did_you_mean
+    from armrobot.plant.control import variables
+
+    known = variables(plant, plant.default_coordinates(), np.zeros(plant.n))
+    for c in controllers:
+        unknown = [n for n in getattr(c, "inputs", ()) if n not in known]
+        if unknown:
+            raise ArmrobotError(f"forward: controller {type(c).__name__}: input {unknown[0]!r} is not a variable of "
+                                f"{plant.description.label}{did_you_mean(unknown[0], known)}")
+    return list(controllers)
 
 
 def _checked_time(where: str, time) -> np.ndarray:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import ArmrobotError, AssemblyError, check_out_folder, make_folder
+from armrobot.errors import ArmrobotError, AssemblyError, DescriptionError, check_out_folder, make_folder
 
 SIDES = ("right", "left")
 USER_HELP = """\
@@ -81,11 +81,12 @@ def _plant(desc):
 
 @contextmanager
 def _naming(path):
-    """Errors about a file's data name the file (the engine's own messages name the model)."""
+    """Errors about a file's data name the file (the engine's own messages name the model); a
+    DescriptionError is the model's, reported under its own name (its file, for a description file)."""
     try:
         yield
     except ArmrobotError as e:
-        if str(path) in str(e):
+        if str(path) in str(e) or isinstance(e, DescriptionError):
             raise
         raise type(e)(f"{path}: {e}") from None
 

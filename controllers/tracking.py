@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from armrobot.errors import ArmrobotError
+
 
 @dataclass(frozen=True)
 class Reference:
@@ -35,6 +37,11 @@ class PositionController:
         self.channels = channels
         self.kp, self.kd = float(kp), float(kd)
         self.output_names = outputs or {k: k for k in channels}
+        unnamed = [k for k in channels if k not in self.output_names]
+        if unnamed or set(self.output_names) - set(channels):
+            odd = unnamed[0] if unnamed else sorted(set(self.output_names) - set(channels))[0]
+            raise ArmrobotError(f"{type(self).__name__}: outputs: expected one output prefix per channel "
+                                f"({', '.join(channels)}), got {odd!r} {'without one' if unnamed else 'that is no channel'}")
         self.inputs = tuple(f"{k}.{s}" for k in channels for s in ("phi", "w"))
         self.outputs = tuple(f"{self.output_names[k]}.tau" for k in channels)
 
@@ -44,8 +51,12 @@ class PositionController:
     def step(self, t: float, values: dict[str, float]) -> dict[str, float]:
         """Torques (N·m) by output name."""
         out = {}
-        for k, ref in self.channels.items():
-            q, w, ff = ref.at(t)
-            out[f"{self.output_names[k]}.tau"] = (ff + self.kp * (q - values[f"{k}.phi"])
-                                                   + self.kd * (w - values[f"{k}.w"]))
+        try:
+            for k, ref in self.channels.items():
+                q, w, ff = ref.at(t)
+                out[f"{self.output_names[k]}.tau"] = (ff + self.kp * (q - values[f"{k}.phi"])
+                                                       + self.kd * (w - values[f"{k}.w"]))
+        except KeyError as e:
+            raise ArmrobotError(f"{type(self).__name__}: input {e.args[0]!r} was not given (its inputs: "
+                                f"{', '.join(self.inputs)})") from None
         return out

@@ -9,6 +9,7 @@ name it references exists; errors name the file and the field.
 from __future__ import annotations
 
 import json
+import sys
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -167,6 +168,26 @@ def from_dict(d: dict, source: str = "<description>", schema: bool = True) -> Mo
     return desc
 
 
+def _check_tree(desc: ModelDescription, fail) -> None:
+    """The joints form a tree rooted at ground: no body is its own parent or the child of two
+    joints (a loop closes with a constraint), and every joint's parent leads back to ground."""
+    parent_joint: dict[str, int] = {}
+    for i, j in enumerate(desc.joints):
+        if j.parent == j.child:
+            fail(f"joints[{i}]", f"body {j.child!r} is its own parent")
+        if j.child in parent_joint:
+            fail(f"joints[{i}].child", f"body {j.child!r} is the child of two joints, {desc.joints[parent_joint[j.child]].name!r} "
+                 f"and {j.name!r}; a tree joint has one parent (close a loop with a constraint)")
+        parent_joint[j.child] = i
+    for i, j in enumerate(desc.joints):
+        seen, body = [j.child], j.parent
+        while body != GROUND and body in parent_joint:
+            if body in seen:
+                fail(f"joints[{i}].parent", f"the joints form a cycle without ground: {' <- '.join(seen + [body])}")
+            seen.append(body)
+            body = desc.joints[parent_joint[body]].parent
+
+
 def _check_couplers(desc: ModelDescription, fail) -> None:
     """Couplers tie two different, existing, unlocked coordinates by a finite, non-zero slope."""
     by_name = {c.name: c for c in desc.coordinates}
@@ -234,6 +255,7 @@ def check_references(desc: ModelDescription, source: str = "<description>") -> N
                 fail(f"joints[{i}].{end}", f"unknown body {getattr(j, end)!r}")
         if j.child == GROUND:
             fail(f"joints[{i}].child", "ground cannot be a joint's child")
+    _check_tree(desc, fail)
     for i, c in enumerate(desc.constraints):
         for end in ("body_a", "body_b"):
             if getattr(c, end) not in known:
@@ -286,6 +308,12 @@ def read_json_object(path: str | Path) -> dict:
         where = (f": {e.msg}{'' if e.msg.endswith(' at') else ' at'} line {e.lineno}, column {e.colno}"
                  if isinstance(e, json.JSONDecodeError) else "")
         raise DescriptionError(f"{path}: not valid JSON{where}") from None
+    except RecursionError:
+        raise DescriptionError(f"{path}: not valid JSON here: arrays or objects nested too deep for the reader "
+                               "(a description nests a few levels)") from None
+    except ValueError:  # Python's limit on an integer's digits
+        raise DescriptionError(f"{path}: not valid JSON here: a number of more than {sys.get_int_max_str_digits()} "
+                               "digits") from None
     if not isinstance(d, dict):
         raise DescriptionError(f"{path}: field (top level): expected a JSON object")
     return d

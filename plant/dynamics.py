@@ -60,10 +60,57 @@ def check_ranges(plant: Plant, times: np.ndarray, q: np.ndarray, what: str) -> N
         out = np.flatnonzero((q[:, i] < lo - 1e-9) | (q[:, i] > hi + 1e-9))
         if out.size:
             k = int(out[0])
-            scale, unit = shown_in(c)
-            raise ArmrobotError(f"{plant.description.label}: {what}: coordinate {c.name!r} = {q[k, i] * scale:.4g}"
-                                f"{unit} at sample {k} (t = {times[k]:g} s) "
-                                f"is outside its range [{lo * scale:.4g}, {hi * scale:.4g}]")
+            scale, _ = shown_in(c)
+            raise ArmrobotError(f"{where(plant, times, q, k, i, what)} is outside its range "
+                                f"[{lo * scale:.4g}, {hi * scale:.4g}]")
+
+
+def where(plant: Plant, times: np.ndarray, q: np.ndarray, k: int, i: int, what: str) -> str:
+    """``<model>: <what>: coordinate 'c' = <value> deg at sample k (t = … s)``: the one way every
+    route (reduced and full plant, CLI and API) says where a motion went wrong."""
+    c = plant.coordinates[i]
+    scale, unit = shown_in(c)
+    return (f"{plant.description.label}: {what}: coordinate {c.name!r} = {q[k, i] * scale:.4g}{unit} at sample {k} "
+            f"(t = {times[k]:g} s)")
+
+
+def check_trajectory(plant: Plant, times: np.ndarray, q: np.ndarray, what: str) -> None:
+    """:func:`check_ranges` up to the first sample that is not finite, then that sample: the
+    coordinate, its value and the time where an integration left its ranges or diverged."""
+    finite = np.isfinite(q).all(axis=1)
+    end = q.shape[0] if finite.all() else int(np.argmin(finite))
+    check_ranges(plant, times[:end], q[:end], what)
+    if end < q.shape[0]:
+        i = int(np.flatnonzero(~np.isfinite(q[end]))[0])
+        raise ArmrobotError(f"{where(plant, times, q, end, i, what)} is not finite: the integration diverged")
+
+
+def check_mass(plant: Plant, q: np.ndarray) -> None:
+    """Refuse (DescriptionError naming the model and its file) a model whose mass matrix is singular
+    on the motions its constraints allow at `q`: a coordinate that moves no mass or inertia has no
+    defined acceleration, so its forward dynamics diverge and its torques are not numbers."""
+    from scipy.linalg import null_space
+
+    from armrobot.errors import DescriptionError
+
+    if not np.all(np.isfinite(q)):
+        return  # a diverged state says nothing about the model
+    free = null_space(plant.constraint_jacobian(q)) if plant.rows else np.eye(plant.n)
+    reduced = free.T @ plant.mass_matrix(q) @ free  # Exudyn gives NaN for a body of no mass
+    if not free.size:
+        return
+    if np.all(np.isfinite(reduced)):
+        eigenvalues = np.linalg.eigvalsh((reduced + reduced.T) / 2)
+        massless = int((eigenvalues <= MASSLESS * max(float(eigenvalues.max()), 0.0)).sum())
+    else:
+        massless = free.shape[1]
+    if massless:
+        raise DescriptionError(f"{plant.description.label}: the model has no mass to move in {massless} of its "
+                               f"{free.shape[1]} degree(s) of freedom (its mass matrix is singular): give its bodies "
+                               "mass and inertia, or its motors rotor inertia")
+
+
+MASSLESS = 1e-12  # an eigenvalue of the constrained mass matrix this far below its largest: no mass there
 
 
 def inverse_dynamics(plant: Plant, q: np.ndarray, v: np.ndarray, a: np.ndarray, at: list[str]) -> np.ndarray:
@@ -280,12 +327,16 @@ def forward_dynamics(plant: Plant, times: np.ndarray, loads: dict[str, np.ndarra
         try:
             fast.advance(h, 1)
         except ArmrobotError:
-            check_ranges(plant, t0 + h * np.arange(k + 1), Q[: k + 1], "forward dynamics")
-            raise
+            reached = t0 + h * np.arange(k + 1)
+            check_trajectory(plant, reached, Q[: k + 1], "forward dynamics")
+            moved = int(np.argmax(np.abs(Q[k] - Q[max(k - 1, 0)])))  # the coordinate of the last step's run-away
+            raise ArmrobotError(f"{where(plant, reached, Q, k, moved, 'forward dynamics')} is its last value before "
+                                "Newton's iteration did not converge (has the linkage reached a dead centre or left "
+                                "its coordinate ranges?)") from None
         Q[k + 1], V[k + 1] = fast.state()
     t = t0 + h * np.arange(steps + 1)
     plant.recorded = (np.column_stack([t - t0, Q]), np.column_stack([t - t0, V]))
-    check_ranges(plant, t, Q, "forward dynamics")
+    check_trajectory(plant, t, Q, "forward dynamics")
     spline = CubicHermiteSpline(t, Q, V, axis=0)
     return Motion(times, spline(times), spline.derivative()(times))
 

@@ -21,7 +21,7 @@ from scipy.interpolate import CubicHermiteSpline
 
 from armrobot.errors import ArmrobotError
 
-from .dynamics import Motion, check_loads, check_ranges, equal_steps
+from .dynamics import Motion, check_loads, check_trajectory, equal_steps
 from .reduced import ForceMap, NotReducible, ReducedEquations, derive
 from .stepping import SteppingPlant
 from .system import Plant, shown_in
@@ -177,16 +177,18 @@ def reduced_forward(reduced: ReducedPlant, times: np.ndarray, loads: dict[str, n
         if controller is not None:
             held = reduced.reduced_loads(controller(float(grid[k]), *reduced.full_state(x)))
         u0, um, u1 = ((float(u[0]) + held[0], float(u[1]) + held[1]) for u in (ends[k], middles[k], ends[k + 1]))
-        x = reduced.rk4_step(x, h, u0, um, u1)
+        try:
+            x = reduced.rk4_step(x, h, u0, um, u1)
+        except (ArithmeticError, ValueError):  # math's overflow or domain error, a zero determinant: diverged
+            X[k + 1:] = np.nan
+            break
         X[k + 1] = x
-    if not np.all(np.isfinite(X)):
-        raise ArmrobotError(f"{reduced.plant.description.label}: reduced forward dynamics diverged")
+    Q, V = reduced.equations.coordinates_at(X[:, :2]), reduced.equations.rates_at(X[:, 2:])
+    reduced.plant.recorded = (np.column_stack([grid - grid[0], Q]), np.column_stack([grid - grid[0], V]))
+    check_trajectory(reduced.plant, grid, Q, "forward dynamics")  # the full plant's words: coordinate, value, time
     spline = CubicHermiteSpline(grid, X[:, :2], X[:, 2:], axis=0)
     theta, w = spline(times), spline.derivative()(times)
     q, v = reduced.equations.coordinates_at(theta), reduced.equations.rates_at(w)
-    Q, V = reduced.equations.coordinates_at(X[:, :2]), reduced.equations.rates_at(X[:, 2:])
-    reduced.plant.recorded = (np.column_stack([grid - grid[0], Q]), np.column_stack([grid - grid[0], V]))
-    check_ranges(reduced.plant, grid, Q, "forward dynamics")
     return Motion(times, q, v)
 
 

@@ -85,9 +85,10 @@ def test_verify_returns_the_cli_summary_and_writes_like_it(tmp_path):
     result = armrobot.verify(files)
     assert len(result.trials) == 2 and not result.failed
     assert main(["verify", *map(str, files), "--out", str(tmp_path / "cli")]) == 0
-    written = result.write(tmp_path / "api")
-    assert [p.read_text() for p in written] == [(tmp_path / "cli" / p.name).read_text() for p in written]
-    with pytest.raises(ArmrobotError, match="exists; use --force"):
+    written = result.write(tmp_path / "api")  # the tables and figures, as the command writes them
+    assert sorted(p.name for p in written) == sorted(p.name for p in (tmp_path / "cli").iterdir())
+    assert [p.read_bytes() for p in written] == [(tmp_path / "cli" / p.name).read_bytes() for p in written]
+    with pytest.raises(ArmrobotError, match="holds results of an earlier run .*; use --force"):
         result.write(tmp_path / "api")
 
 
