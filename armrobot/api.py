@@ -211,12 +211,13 @@ def bundled_trials(condition: int | None = None) -> list[Path]:
 
 @dataclass
 class Verification:
-    """What :func:`verify` found: the evaluated trials, the failed ones and the summary
-    (mean ± SD per condition, joint and metric, as ``summary.json`` holds it)."""
+    """What :func:`verify` found: the evaluated trials, the failed ones, the summary (mean ± SD
+    per condition, joint and metric, as ``summary.json`` holds it) and a note of what it chose."""
 
     trials: list = field(default_factory=list)
     failed: list = field(default_factory=list)
     summary: dict = field(default_factory=dict)
+    note: str = ""  # what the run chose for the user, e.g. the bundled synthetic set when no paths were given
 
     def write(self, out: str | Path, force: bool = False) -> list[Path]:
         """Write ``trials.csv``, ``summary.json`` and the figures into folder `out`, as ``armrobot
@@ -236,7 +237,8 @@ def verify(paths: Iterable[str | Path] | None = None, model: str = "kinarm-exo",
            plant: str | None = None, robot: str = "own", via_fmu: bool = False) -> Verification:
     """The study's verification and validation (its Tables 4 and 5) over trial files.
 
-    `paths`: files or folders (.c3d, .csv, .mot, .sto; default the bundled synthetic set);
+    `paths`: files or folders (.c3d, .csv, .mot, .sto); None (the default) is the bundled
+    synthetic set, and ``note`` says so; an empty list (a glob that matched nothing) is refused;
     `model` the robot for files that carry no robot parameters; `conditions` those to
     run; `as_condition` the condition of files that do not say it; `side` the side of
     files that hold both. `jobs` local processes, or `dask` a Dask scheduler's address
@@ -247,11 +249,9 @@ def verify(paths: Iterable[str | Path] | None = None, model: str = "kinarm-exo",
     A path that does not exist raises :class:`armrobot.errors.TrialError` before any trial runs;
     a bad file is returned in ``failed`` with its error, the others are evaluated.
     """
-    from armrobot.data.files import trial_files
-    from armrobot.verification.synthetic import bundled_dir
-    from armrobot.verification.verification import evaluate_trials, summarise
+    from armrobot.verification.verification import evaluate_trials, summarise, trial_selection
 
-    files = trial_files([Path(p) for p in paths] if paths else [bundled_dir()])
+    files, note = trial_selection(None if paths is None else [Path(p) for p in paths])
     good, failed = evaluate_trials(files, model, as_condition, tuple(conditions), side, robot, plant, via_fmu, jobs,
                                    dask)
-    return Verification(good, failed, summarise(good))
+    return Verification(good, failed, summarise(good), note)

@@ -202,10 +202,8 @@ def cmd_verify(args) -> int:
     """Replay trials through the study's chains; print Tables 4 and 5; write trials.csv, summary.json, figures."""
     from tqdm import tqdm
 
-    from armrobot.data.files import trial_files
     from armrobot.verification import batch, report
-    from armrobot.verification.synthetic import bundled_dir
-    from armrobot.verification.verification import check_robot, evaluate_trials, summarise
+    from armrobot.verification.verification import check_robot, evaluate_trials, summarise, trial_selection
 
     try:
         conditions = tuple(int(c) for c in args.conditions.split(","))
@@ -216,11 +214,13 @@ def cmd_verify(args) -> int:
     check_robot(args.robot, "--robot")
     out = Path(args.out)
     check_out_folder(out)
-    files = trial_files(args.paths or [bundled_dir()], exclude=out)
+    files, note = trial_selection(args.paths or None, exclude=out)  # no PATHS at all: the bundled set, said so
     if not files:
         raise ArmrobotError(f"no trial files (.c3d, .csv, .mot, .sto) in {', '.join(map(str, args.paths))}")
     report.check_earlier(out, args.force, report.verify_figure)
     print(report.setup_line(args.robot, args.model, args.plant, args.via_fmu))
+    if note:
+        print(note)
     bar = dict(total=len(files), unit="trial", desc="verify", disable=None)
     good, failed = evaluate_trials(files, args.model, args.as_condition, conditions, args.side, args.robot,
                                    args.plant, args.via_fmu, args.jobs, args.dask, lambda xs: tqdm(xs, **bar))
@@ -366,10 +366,9 @@ def cmd_sweep(args) -> int:
     """The verification pipeline over a grid of model variants; one table (sweep.csv)."""
     from tqdm import tqdm
 
-    from armrobot.data.files import trial_files
     from armrobot.errors import refuse_overwrite
     from armrobot.verification import batch, sweep
-    from armrobot.verification.synthetic import bundled_dir
+    from armrobot.verification.verification import trial_selection
 
     spec = sweep.read_spec(args.spec)
     out = Path(args.out)
@@ -377,9 +376,12 @@ def cmd_sweep(args) -> int:
     target = out / "sweep.csv"
     refuse_overwrite(target, args.force)
     with _naming(f"{args.spec}: trials"):
-        files = trial_files(spec.trials or [bundled_dir()], exclude=out)
+        files, note = trial_selection(spec.trials, exclude=out, where="trials")  # no field: the bundled set
     if not files:
-        raise ArmrobotError(f"{args.spec}: no trial files (.c3d, .csv, .mot, .sto) in {', '.join(spec.trials)}")
+        raise ArmrobotError(f"{args.spec}: no trial files (.c3d, .csv, .mot, .sto) in "
+                            f"{', '.join(spec.trials or ['the bundled set'])}")
+    if note:
+        print(note)
     points = len(spec.points())  # an empty grid is one point: the nominal model
     runs = points * len(files)
     rows = sweep.run(spec, files, args.jobs, args.dask, lambda xs: tqdm(xs, total=runs, unit="run", desc="sweep",

@@ -88,7 +88,7 @@ class Variant:
 class SweepSpec:
     """A checked sweep file: trial paths, conditions, robot choice and the grid (name -> values)."""
 
-    trials: list[str]
+    trials: list[str] | None  # None: the bundled synthetic set
     conditions: tuple[int, ...]
     model: str
     robot: str
@@ -132,16 +132,20 @@ def read_spec(path: str | Path) -> SweepSpec:
         raise ArmrobotError(f"{where}: grid: expected an object of variable -> list of values")
     for name, values in grid.items():
         _check_name(where, name, values)
-    trials = raw.get("trials", [])
-    if not isinstance(trials, list) or not all(isinstance(t, str) for t in trials):
+    trials = raw.get("trials")  # no field: the bundled synthetic set; an empty list: refused
+    if trials is not None and (not isinstance(trials, list) or not all(isinstance(t, str) for t in trials)):
         raise ArmrobotError(f"{where}: trials: expected a list of file or folder names")
+    if trials == []:
+        raise ArmrobotError(f"{where}: trials: an empty list; name trial files or folders, or leave the field out "
+                            "for the bundled synthetic set")
     conditions = raw.get("conditions", [1, 2, 3, 4])
     if not isinstance(conditions, list) or not conditions or not set(conditions) <= {1, 2, 3, 4}:
         raise ArmrobotError(f"{where}: conditions: expected a list of numbers from 1 to 4")
     model, robot = str(raw.get("model", "kinarm-exo")), str(raw.get("robot", "own"))
     _check_robot_names(where, grid, model, robot)
     base = Path(path).parent  # trial paths are relative to the sweep file
-    return SweepSpec([str(base / t) for t in trials], tuple(conditions), model, robot, grid)
+    return SweepSpec(None if trials is None else [str(base / t) for t in trials], tuple(conditions), model, robot,
+                     grid)
 
 
 def _check_robot_names(where: str, grid: dict, model: str, robot: str) -> None:

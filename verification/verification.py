@@ -75,6 +75,24 @@ def check_robot(robot: str, field: str = "robot") -> None:
         raise ArmrobotError(f"{field} {robot!r}: expected own or a bundled robot ({', '.join(library.ROBOTS)})")
 
 
+def trial_selection(paths: list | None, exclude: str | Path | None = None, where: str = "verify"
+                    ) -> tuple[list[Path], str]:
+    """The trial files of `paths` (files or folders; :func:`armrobot.data.files.trial_files`) and a
+    note: None (no paths given at all) is the bundled synthetic set, and the note says so; an empty
+    list (a glob that matched nothing) is refused, naming `where`."""
+    from armrobot.data.files import trial_files
+    from armrobot.verification.synthetic import bundled_dir
+
+    if paths is None:
+        files = trial_files([bundled_dir()], exclude=exclude)
+        return files, (f"no trial paths given: the {len(files)} bundled SYNTHETIC trial file(s) in {bundled_dir()} "
+                       "(made by armrobot, not recorded)")
+    if not paths:
+        raise TrialError(f"{where}: no trial paths given, only an empty list (a pattern that matched nothing?); give "
+                         "trial files or folders, or none at all for the bundled synthetic set")
+    return trial_files(paths, exclude=exclude), ""
+
+
 def plants_for(trial: Trial, condition: int, model: str, robot: str = "own", variant=None) -> Plant:
     """The nominal plant a trial is simulated with; with the arm for conditions 2–4. `robot`
     ``own``: the file's own robot (4-link from its robot parameters) or, without them, the
