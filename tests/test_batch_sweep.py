@@ -74,11 +74,11 @@ def test_bad_sweep_files_and_points_are_named(tmp_path, capsys):
         sweep.read_spec(_spec(tmp_path, {}, gird={}))
     with pytest.raises(ArmrobotError, match="value 'tall' is not a finite number"):
         sweep.read_spec(_spec(tmp_path, {"subject.height": ["tall"]}))
-    spec = _spec(tmp_path, {"robot.L1": [0.29, 5.0]})
+    spec = _spec(tmp_path, {"robot.L1": [0.29, 5.0]})  # refused before the first run (test_sweep_checks.py)
     assert main(["sweep", spec, "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert f"{TRIAL}: " in err and "parameter 'L1' = 5 m is outside its allowed range" in err
-    assert len(_table(tmp_path / "out" / "sweep.csv")) == 4  # the good point is in the table
+    assert f"{spec}: grid 'robot.L1': value 5 m is outside the allowed range" in err
+    assert not (tmp_path / "out").exists()
 
 
 def test_a_sweep_whose_every_run_fails_writes_nothing_and_keeps_an_earlier_table(tmp_path, capsys):

@@ -143,6 +143,7 @@ def read_spec(path: str | Path) -> SweepSpec:
         raise ArmrobotError(f"{where}: conditions: expected a list of numbers from 1 to 4")
     model, robot = str(raw.get("model", "kinarm-exo")), str(raw.get("robot", "own"))
     _check_robot_names(where, grid, model, robot)
+    _check_values(where, grid, model, robot)
     base = Path(path).parent  # trial paths are relative to the sweep file
     return SweepSpec(None if trials is None else [str(base / t) for t in trials], tuple(conditions), model, robot,
                      grid)
@@ -167,6 +168,45 @@ def _check_robot_names(where: str, grid: dict, model: str, robot: str) -> None:
             hint = did_you_mean(rest, known, "robot.")
             raise ArmrobotError(f"{where}: grid {name!r}: {rest!r} is not a parameter of {' or '.join(robots)} "
                                 f"(`armrobot params {robots[0]}` lists them){hint}")
+
+
+def _check_values(where: str, grid: dict, model: str, robot: str) -> None:
+    """Refuse, before the first run, a grid value no run could take, naming the variable and the
+    value: negative friction, a subject out of range, a robot parameter outside its allowed range;
+    then every point's bundled robot (`robot`, or `model` for files without parameters) is built,
+    so a combination that breaks its construction (e.g. a dead centre) is refused too. (The files'
+    own parameter sets, ``robot: own``, are checked per trial, with their recorded motion.)"""
+    from armrobot.errors import DescriptionError
+    from armrobot.models import library
+    from armrobot.models.robots import kinarm_exo_4link
+
+    robots = [kinarm_exo_4link.NAME, model] if robot == "own" else [robot]
+    for name, values in grid.items():
+        part, _, rest = name.partition(".")
+        for v in values:
+            if part == "friction" and v < 0:
+                raise ArmrobotError(f"{where}: grid {name!r}: value {v!r} is negative; friction takes energy out "
+                                    "(viscous N·m·s/rad, coulomb N·m, both >= 0)")
+            if part == "subject":
+                try:
+                    Subject(**{rest: v})
+                except DescriptionError as e:
+                    raise ArmrobotError(f"{where}: grid {name!r}: value {v!r}: {str(e).removeprefix('subject: ')}"
+                                        ) from None
+            for r in (r for r in robots if part == "robot" and rest in library.ROBOTS[r].SPECS):
+                spec = library.ROBOTS[r].SPECS[rest]
+                if not spec.low <= v <= spec.high:
+                    raise ArmrobotError(f"{where}: grid {name!r}: value {v:g} {spec.unit} is outside the allowed range "
+                                        f"{spec.range_text()} of {r}'s {rest} ({spec.description})")
+    bundled = model if robot == "own" else robot
+    names = [n for n in grid if n.startswith("robot.") and n[len("robot."):] in library.ROBOTS[bundled].SPECS]
+    for values in itertools.product(*(grid[n] for n in names)):
+        point = Variant(tuple(zip(names, values)))
+        try:
+            library.model(bundled, "right", point.robot_parameters(None))
+        except DescriptionError as e:
+            shown = ", ".join(f"{n}={v}" for n, v in point.values)
+            raise ArmrobotError(f"{where}: grid point ({shown}): {bundled}: {str(e).partition(': ')[2] or e}") from None
 
 
 def evaluate_point(job: tuple) -> TrialResult | None:
@@ -205,12 +245,14 @@ def write_table(path: Path, names: list[str], rows: list[tuple[dict, TrialResult
 
 
 def summary_lines(names: list[str], rows: list[tuple[dict, TrialResult]]) -> list[str]:
-    """One line per grid point: its values, the trials run, mean RMSE per kind and joint."""
-    by_point: dict[str, tuple[dict, list[TrialResult]]] = {}
+    """One line per grid point and condition (conditions differ in what they run: never pooled):
+    its values, the trials run, mean RMSE per kind and joint."""
+    groups: dict[tuple[str, int], tuple[dict, list[TrialResult]]] = {}
     for point, result in rows:
-        by_point.setdefault(json.dumps(point, sort_keys=True), (point, []))[1].append(result)
+        groups.setdefault((json.dumps(point, sort_keys=True), result.condition), (point, []))[1].append(result)
+    index = {key: k for k, key in enumerate(dict.fromkeys(key for key, _ in groups))}
     lines = []
-    for k, (point, results) in enumerate(by_point.values()):
+    for (key, condition), (point, results) in sorted(groups.items(), key=lambda kv: (index[kv[0][0]], kv[0][1])):
         values = ", ".join(f"{n}={point[n]}" for n in names) or "nominal"
         parts = []
         for kind, unit in (("angle", "deg"), ("torque", "N·m")):
@@ -220,5 +262,6 @@ def summary_lines(names: list[str], rows: list[tuple[dict, TrialResult]]) -> lis
                 means.append(f"{sum(x) / len(x):.4f}" if x else "")
             if any(means):
                 parts.append(f"{'verification' if kind == 'angle' else 'validation'} RMSE {' / '.join(means)} {unit}")
-        lines.append(f"point {k} ({values}): {len(results)} trial(s); " + "; ".join(parts))
+        lines.append(f"point {index[key]} ({values}), condition {condition}: {len(results)} trial(s); "
+                     + "; ".join(parts))
     return lines
