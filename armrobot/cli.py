@@ -437,17 +437,19 @@ def _reference(args):
 
 def controller_of(args):
     """The Python controller of a build-controller-fmu command line (the FMU's twin)."""
+    from armrobot.controllers.assist import KD as ASSIST_KD
     from armrobot.controllers.assist import AssistAsNeeded
-    from armrobot.controllers.pd import PD
+    from armrobot.controllers.pd import KD, PD
     from armrobot.controllers.table import torque_table
     from armrobot.controllers.torques import ROBOT_OUTPUTS, Passive, Share, TorqueReplay
 
     if args.kind in ("torque-replay", "share") and not args.torques:
         raise ArmrobotError(f"build-controller-fmu {args.kind}: give --torques CSV")
     if args.kind == "pd":
-        return PD(_reference(args), args.kp, args.kd)
+        return PD(_reference(args), args.kp, KD if args.kd is None else args.kd)
     if args.kind == "assist-as-needed":
-        return AssistAsNeeded(_reference(args), args.kd, args.lam, args.gain, args.forgetting, args.grid)
+        return AssistAsNeeded(_reference(args), ASSIST_KD if args.kd is None else args.kd, args.lam, args.gain,
+                              args.forgetting, args.grid)
     outputs = tuple(args.outputs.split(",")) if args.outputs else None
     if args.kind == "torque-replay":
         return TorqueReplay(torque_table(args.torques), outputs=outputs, delay=args.delay)
@@ -551,6 +553,9 @@ def _batch_options(s) -> None:
 
 def _cosim_parsers(sub) -> None:
     """The co-simulation commands: build-controller-fmu, system, cosim, replay."""
+    from armrobot.controllers.assist import KD as ASSIST_KD
+    from armrobot.controllers.pd import KD, KP
+
     s = sub.add_parser("build-controller-fmu", help="build a controller FMU (C, FMI 2.0 / 3.0 co-simulation)")
     s.add_argument("kind", choices=("pd", "torque-replay", "passive", "share", "assist-as-needed"))
     s.add_argument("--fmi", type=int, choices=(2, 3), default=2)
@@ -563,8 +568,9 @@ def _cosim_parsers(sub) -> None:
                      help="--target: out to it, back from it, or both (default: out and back)")
     ref.add_argument("--duration", type=float, default=1.0, help="--target: time of each movement (s), default 1")
     ref.add_argument("--side", choices=SIDES, default="right")
-    s.add_argument("--kp", type=float, default=40.0, help="pd: position gain (N·m/rad), default 40")
-    s.add_argument("--kd", type=float, default=1.5, help="pd, assist-as-needed: rate gain (N·m·s/rad), default 1.5")
+    s.add_argument("--kp", type=float, default=KP, help=f"pd: position gain (N·m/rad), default {KP:g}")
+    s.add_argument("--kd", type=float, help=f"pd, assist-as-needed: rate gain (N·m·s/rad), default {KD:g} "
+                   f"(assist-as-needed: {ASSIST_KD:g})")
     s.add_argument("--lam", type=float, default=20.0, help="assist-as-needed: lambda of s = de/dt + lambda e (1/s)")
     s.add_argument("--gain", type=float, default=20.0, help="assist-as-needed: adaptation gain (N·m/rad)")
     s.add_argument("--forgetting", type=float, default=1.0, help="assist-as-needed: forgetting time constant (s)")
@@ -604,8 +610,9 @@ def _cosim_parsers(sub) -> None:
     s.add_argument("trials", nargs="+", type=Path, help="trial files or folders")
     s.add_argument("--plant", required=True, type=Path, help="the plant FMU (armrobot build-fmu)")
     s.add_argument("--controller", required=True, help="a kind (pd, assist-as-needed), a controller .fmu or module:Class")
-    s.add_argument("--kp", type=float, default=200.0, help="gain of a controller built per trial (N·m/rad), default 200")
-    s.add_argument("--kd", type=float, default=5.0, help="rate gain of a controller built per trial (N·m·s/rad), default 5")
+    s.add_argument("--kp", type=float, default=KP, help=f"gain of a controller built per trial (N·m/rad), default {KP:g}")
+    s.add_argument("--kd", type=float, default=KD,
+                   help=f"rate gain of a controller built per trial (N·m·s/rad), default {KD:g}")
     s.add_argument("--ordering", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
     _batch_options(s)
     s.add_argument("--out", type=Path, default=Path("out/replay"), help="folder for trials.csv, summary.json, figures")

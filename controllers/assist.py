@@ -28,13 +28,15 @@ import numpy as np
 
 from .table import MOTORS, Table, reference_from_trial
 
+KD = 1.5  # N·m·s/rad: the default K_D of build-controller-fmu assist-as-needed and this class
+
 
 class AssistAsNeeded:
     """The `assist-as-needed` controller (its controller FMU computes the same in C)."""
 
     kind = "assist-as-needed"
 
-    def __init__(self, reference: Table | None = None, kd: float = 1.5, lam: float = 20.0, gain: float = 20.0,
+    def __init__(self, reference: Table | None = None, kd: float = KD, lam: float = 20.0, gain: float = 20.0,
                  forgetting: float = 1.0, grid: int = 4, trial: str | None = None, step_size: float | None = None,
                  channels: tuple[str, ...] = tuple(f"robot.{m}" for m in MOTORS)):
         if reference is None:

@@ -32,7 +32,8 @@ def fmus(tmp_path_factory):
     out = {}
     for fmi in (2, 3):
         out["plant", fmi] = build_fmu("kinarm-exo-4link", folder / f"plant{fmi}" / "plant.fmu", fmi=fmi)
-        out["pd", fmi] = build_controller_fmu(PD(REFERENCE), folder / f"plant{fmi}" / "pd.fmu", fmi)
+        out["pd", fmi] = build_controller_fmu(PD(REFERENCE, kp=40.0, kd=1.5), folder / f"plant{fmi}" / "pd.fmu",
+                                              fmi)
     return out
 
 
@@ -52,7 +53,7 @@ def pd_system(plant: Path, controller, kind=FMU, parameters=None) -> System:
 @pytest.mark.parametrize("fmi", (2, 3))
 def test_pd_fmu_and_python_pd_give_the_same_trajectory(fmus, fmi):
     a = simulate(pd_system(fmus["plant", fmi], str(fmus["pd", fmi])), 0.3, 0.001)
-    b = simulate(pd_system(fmus["plant", fmi], PD(REFERENCE), PYTHON), 0.3, 0.001)
+    b = simulate(pd_system(fmus["plant", fmi], PD(REFERENCE, kp=40.0, kd=1.5), PYTHON), 0.3, 0.001)
     for m in MOTORS:
         phi = a.column(f"plant.robot.{m}.phi")
         assert np.max(np.abs(phi - b.column(f"plant.robot.{m}.phi"))) < 1e-9
@@ -113,7 +114,7 @@ def test_write_read_write_is_identical(fmus, tmp_path):
 
 
 def test_a_python_controller_at_a_quarter_of_the_plants_rate(fmus):
-    system = pd_system(fmus["plant", 2], PD(REFERENCE), PYTHON)
+    system = pd_system(fmus["plant", 2], PD(REFERENCE, kp=40.0, kd=1.5), PYTHON)
     system.components[1].step_size = 0.004
     tau = simulate(system, 0.2, 0.001).column("pd.robot.motor1.tau")
     changes = np.flatnonzero(np.diff(tau) != 0) + 1
@@ -349,7 +350,7 @@ from fmpy.fmi2 import FMU2Slave
 from tests.test_cosim import PD, PYTHON, REFERENCE, pd_system, simulate
 
 plant = sys.argv[1]
-simulate(pd_system(plant, PD(REFERENCE), PYTHON), 0.01, 0.001)
+simulate(pd_system(plant, PD(REFERENCE, kp=40.0, kd=1.5), PYTHON), 0.01, 0.001)
 gc.collect()  # the co-simulation's components and their callbacks are gone
 md = read_model_description(plant)
 fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(plant), modelIdentifier=md.coSimulation.modelIdentifier,

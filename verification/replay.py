@@ -19,7 +19,7 @@ the file has them) of its first trial.
 
 `--controller`: a kind armrobot builds per trial as a C FMU (``pd``, ``assist-as-needed``;
 gains `kp`, `kd`), a controller ``.fmu`` (run as it is), or ``module:Class`` (built with
-``trial=<file>``). Default gains for the replay: kp = 200 N·m/rad, kd = 5 N·m·s/rad.
+``trial=<file>``). Default gains: the pd controller's (:data:`armrobot.controllers.pd.KP`, ``KD``).
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ import numpy as np
 
 from armrobot.data.conventions import joint_angles
 from armrobot.data.files import read_trial, trial_files
+from armrobot.controllers.pd import KD, KP  # the pd defaults, also the gains of a controller built per trial
 from armrobot.errors import ArmrobotError, check_out_folder, make_folder, written_together
 
 from . import batch
@@ -40,7 +41,6 @@ from .verification import JOINTS, TrialResult, crashed_trial, metrics, stats
 
 KINDS = ("pd", "assist-as-needed")
 REFERENCE_TOLERANCE = 0.5  # deg: a controller FMU's own reference this far from a trial's angles is not that trial's
-KP, KD = 200.0, 5.0  # replay gains: the condition-1 trials tracked to ~0.06° RMSE (see the README)
 METRICS = ("rmse", "pct_rmse", "r", "peak", "rms")  # trials.csv: verify's columns plus peak and rms
 FIGURE_SUFFIX = "_replay.png"  # condition<N>_replay.png: one figure per condition
 FIGURES = tuple(f"condition{c}{FIGURE_SUFFIX}" for c in (0, 1, 2, 3, 4))  # 0: trials that do not say their condition
