@@ -352,13 +352,16 @@ def cmd_export_osim(args) -> int:
 
 def cmd_import_osim(args) -> int:
     from armrobot.errors import refuse_overwrite
-    from armrobot.export.opensim_import import import_osim
+    from armrobot.export.opensim_import import arm_note, import_osim
 
     refuse_overwrite(args.out, args.force)  # before OpenSim reads the model
     like = _model(args) if args.model else None  # the model the file was exported from
     desc = import_osim(args.osim, args.out, args.force, like)
     print(f"wrote {args.out} ({desc.name}: {len(desc.bodies)} bodies, {len(desc.joints)} joints, "
           f"{len(desc.constraints)} loop constraints, {len(desc.actuators)} actuators)")
+    note = arm_note(args.osim, desc, args.model)
+    if note:
+        print(f"armrobot: note: {note}", file=sys.stderr)
     return 0
 
 

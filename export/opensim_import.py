@@ -328,7 +328,9 @@ def with_outputs_of(desc: ModelDescription, reference: ModelDescription) -> Mode
     its .osim was exported from: the named outputs (Kinarm's L1Ang, L2Ang, shoulder and elbow
     angles, hand position, joint torques), branch checks, the motors' names and channels, the
     independent coordinates and the side, rewritten for the exported coordinates
-    (θ = w·q + offset, :mod:`.naming`)."""
+    (θ = w·q + offset, :mod:`.naming`); and, for a file with none, `reference`'s passive joint
+    moments (of the arm: exported under their own coordinates' names), so that
+    ``import-osim --model ROBOT+arm --passive-moments`` gives the passive arm of the bundled model."""
     maps = coordinate_maps(reference)
     where = f"{desc.label}: outputs of {reference.label}"
     have_coordinates = {c.name for c in desc.coordinates}
@@ -355,11 +357,31 @@ def with_outputs_of(desc: ModelDescription, reference: ModelDescription) -> Mode
         ref = renamed.get(a.name)
         actuators.append(a if ref is None else replace(a, name=ref.name, channel=ref.channel,
                                                        conjugate_output=ref.conjugate_output))
-    return from_dict(replace(desc, side=reference.side, actuators=tuple(actuators),
+    passive = desc.passive_moments
+    if not passive and reference.passive_moments:
+        moved = [m.coordinate for m in reference.passive_moments if maps[m.coordinate].name != m.coordinate
+                 or m.coordinate not in have_coordinates]
+        if moved:
+            raise OsimImportError(f"{where}: passive moment on {moved[0]!r}, which the file does not hold as it is")
+        passive = reference.passive_moments
+    return from_dict(replace(desc, side=reference.side, actuators=tuple(actuators), passive_moments=passive,
                              outputs=tuple(output(o) for o in reference.outputs),
                              branch_checks=tuple(angle(o) for o in reference.branch_checks),
                              independent_coordinates=tuple(maps[c].name for c in reference.independent_coordinates)
                              ).to_dict(), desc.source or desc.name)
+
+
+def arm_note(path: str | Path, desc: ModelDescription, like: str | None) -> str:
+    """Why an FMU of imported `desc` has an active arm (torque inputs) where ``build-fmu --model
+    like`` (a ROBOT+arm) has a passive one: the file holds no passive joint moments; "" otherwise."""
+    has_arm = any(c.name.startswith("arm.") for c in desc.coordinates)
+    if not has_arm or desc.passive_moments:
+        return ""
+    how = f"give --model {like} --passive-moments to take {like}'s" if like else \
+        "give --model ROBOT+arm --passive-moments to take the bundled model's"
+    return (f"{path}: the arm has no passive joint moments (the file holds none), so an FMU of this description "
+            f"has an active arm (torque inputs), not the passive arm `build-fmu --model ROBOT+arm` builds; {how}, "
+            "or export the .osim with --passive-moments")
 
 
 def import_osim(path: str | Path, out: str | Path | None = None, force: bool = False,

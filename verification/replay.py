@@ -36,7 +36,8 @@ from armrobot.controllers.pd import KD, KP  # the pd defaults, also the gains of
 from armrobot.errors import ArmrobotError, check_out_folder, make_folder, written_together
 
 from . import batch
-from .report import check_earlier, pyplot, remove_stale_figures, save_figure, write_summary, write_trials_csv
+from .report import (check_earlier, mean_sd, pyplot, remove_stale_figures, save_figure, write_summary,
+                     write_trials_csv)
 from .verification import JOINTS, TrialResult, crashed_trial, metrics, stats
 
 KINDS = ("pd", "assist-as-needed")
@@ -313,6 +314,5 @@ def table(summary: dict) -> list[str]:
         for c, joints in sorted(summary.get(kind, {}).items()):
             for j, st in joints.items():
                 a, b = st[first], st[second]
-                lines.append(f"{c:>4} {kind:9} {j:16} {a['n']:>3} {a['mean']:>12.4f} ± {a['sd']:<7.4f} "
-                             f"{b['mean']:>9.4f} ± {b['sd']:<6.4f}")
+                lines.append(f"{c:>4} {kind:9} {j:16} {a['n']:>3} {mean_sd(a, 4, 7):>22} {mean_sd(b, 4, 6):>18}")
     return lines

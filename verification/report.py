@@ -15,11 +15,16 @@ from .verification import (JOINTS, STUDY_VALIDATION_R, STUDY_VALIDATION_RMSE_NM,
                            STUDY_VERIFICATION_RMSE_DEG, TrialResult)
 
 
+def mean_sd(m: dict, digits: int, sd_width: int = 0) -> str:
+    """``mean ± SD`` of one metric's stats (:func:`.verification.stats`), the mean alone for a single
+    trial (n = 1 has no spread: never "± 0.0000"); `sd_width` left-aligns the SD in columns."""
+    if m.get("n", 2) == 1:
+        return f"{m['mean']:.{digits}f}" + " " * (sd_width + 3 if sd_width else 0)
+    return f"{m['mean']:.{digits}f} ± {m['sd']:<{sd_width}.{digits}f}"
+
+
 def _cell(stats: dict | None, metric: str, digits: int) -> str:
-    if not stats:
-        return "—"
-    m = stats[metric]
-    return f"{m['mean']:.{digits}f} ± {m['sd']:.{digits}f}"
+    return mean_sd(stats[metric], digits) if stats else "—"
 
 
 def table(summary: dict, section: str) -> list[str]:
