@@ -42,7 +42,7 @@ from armrobot.cosim.ssp import open_ssp, write_ssp
 from armrobot.cosim.system import ComponentSpec, System
 from armrobot.cosim.wiring import system_of
 from armrobot.data.conventions import ANGLE_KEYS, TORQUE_KEYS, angles_from_kinarm, angles_to_kinarm, torques_from_kinarm, torques_to_kinarm
-from armrobot.data.trial import Trial, checked_point, checked_series
+from armrobot.data.trial import Trial, check_sampling, checked_point, checked_series
 from armrobot.errors import ArmrobotError, TrialError
 from armrobot.fmu.builder import build_fmu
 from armrobot.fmu.controllers import build_controller_fmu
@@ -109,6 +109,8 @@ def inverse(target: ModelDescription | Plant, time: np.ndarray, angles: Series, 
                                                    angles=name == "angles")  # rates keyed by their angle
                                     for name, series in (("angles", angles), ("rates", rates),
                                                          ("accelerations", accelerations)))
+    if rates is None or accelerations is None:  # derived by the smoothing spline: it needs the samples
+        check_sampling("inverse: time", time, cutoff_hz)
     plant = _plant(target)
     convert = (lambda d: angles_to_kinarm(d, convention) if d else None)
     result, torques = motor_torques(plant, time, convert(angles), convert(rates), convert(accelerations), cutoff_hz)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import warnings
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -81,14 +82,26 @@ def _plant(desc):
 
 @contextmanager
 def _naming(path):
-    """Errors about a file's data name the file (the engine's own messages name the model); a
-    DescriptionError is the model's, reported under its own name (its file, for a description file)."""
+    """Errors and warnings about a file's data name the file (the engine's own messages name the
+    model); a DescriptionError is the model's, reported under its own name (its file, for a
+    description file)."""
+    from armrobot.errors import ArmrobotWarning
+
+    caught: list = []
     try:
-        yield
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ArmrobotWarning)
+            yield
     except ArmrobotError as e:
         if str(path) in str(e) or isinstance(e, DescriptionError):
             raise
         raise type(e)(f"{path}: {e}") from None
+    finally:  # outside the recording: shown as warnings are (one armrobot: warning: line each)
+        for w in caught:
+            message = str(w.message)
+            if issubclass(w.category, ArmrobotWarning) and str(path) not in message:
+                message = f"{path}: {message}"
+            warnings.showwarning(message, w.category, w.filename, w.lineno)
 
 
 def _recorded(trial):
@@ -144,7 +157,7 @@ def cmd_forward(args) -> int:
     from armrobot import api
     from armrobot.data import csvfile
     from armrobot.data.files import read_trial
-    from armrobot.data.trial import channel
+    from armrobot.data.trial import channel, check_sampling
     from armrobot.plant.replay import trial_start
 
     desc = _model(args)
@@ -155,6 +168,8 @@ def cmd_forward(args) -> int:
         trial = read_trial(args.trial, args.side)  # by suffix, as verify reads it
         angles, rates, _ = _recorded(trial)
         with _naming(args.trial):
+            if not rates:  # the start rates from the smoothing spline
+                check_sampling(str(args.trial), trial.time, args.cutoff)
             start = trial_start(trial.time, angles, rates, args.cutoff)
     with _naming(args.torques):
         outputs = api.forward(desc, table.time, torques, start, convention=args.convention, plant=args.plant)
@@ -244,6 +259,8 @@ def cmd_verify(args) -> int:
     for r in good:
         for note in r.notes:
             print(f"armrobot: note: {r.file}: {note}", file=sys.stderr)
+        for warning in r.warnings:
+            print(f"armrobot: warning: {r.file}: {warning}", file=sys.stderr)
     batch.report_errors(r.error for r in failed)
     return 2 if failed else 0
 
@@ -770,9 +787,23 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+_show_warning = warnings.showwarning
+
+
+def _warn(message, category, filename, lineno, file=None, line=None) -> None:
+    """An ArmrobotWarning as one line (others as Python prints them)."""
+    from armrobot.errors import ArmrobotWarning
+
+    if issubclass(category, ArmrobotWarning):
+        print(f"armrobot: warning: {message}", file=sys.stderr)
+    else:
+        _show_warning(message, category, filename, lineno, file, line)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script."""
     args = parser().parse_args(argv)
+    warnings.showwarning = _warn
     try:
         cutoff = getattr(args, "cutoff", 1.0)
         if not (np.isfinite(cutoff) and cutoff > 0):

@@ -35,6 +35,11 @@ class TrialError(ArmrobotError):
     """A trial file is malformed, lacks a channel or holds invalid samples."""
 
 
+class ArmrobotWarning(UserWarning):
+    """Input that is accepted but looks wrong (e.g. a sample rate low for the smoothing cut-off);
+    the CLI prints it as one ``armrobot: warning:`` line naming the file."""
+
+
 class OutputExistsError(ArmrobotError):
     """An output file exists and overwriting it was not requested."""
 

@@ -89,6 +89,37 @@ def check_samples(source: str, name: str, values: np.ndarray, time: np.ndarray |
         raise TrialError(f"{source}: channel {name!r} sample {k}{at} is not a finite number")
 
 
+# The smoothing spline's cut-off against the sample rate: below 2 cut-offs (its Nyquist rate) the
+# samples cannot hold what the spline passes; below 5 the derivatives lose accuracy (a 1 s reach at
+# cut-off 20 Hz: 17 % of its peak torque at 50 Hz, 3 % at 100 Hz, 0.8 % at 200 Hz).
+RATE_REFUSED, RATE_WARNED = 2.0, 5.0  # sample rate / cut-off
+LONGEST_TRIAL = 600.0  # s: a Kinarm trial lasts seconds to a minute or two; longer looks like time in ms
+
+
+def check_sampling(source: str, time: np.ndarray, cutoff_hz: float) -> None:
+    """Refuse (TrialError naming `source`) a trial sampled too slowly to differentiate with the
+    smoothing cut-off `cutoff_hz` (Hz); warn (:class:`~armrobot.errors.ArmrobotWarning`) when it is
+    only a little faster, or when its time span is implausible for a Kinarm trial (time in ms?)."""
+    import warnings
+
+    from armrobot.errors import ArmrobotWarning
+
+    rate = float(1.0 / np.median(np.diff(time)))
+    span = float(time[-1] - time[0])
+    ms = (f"; the trial spans {span:g} s: is its time in ms?" if span > LONGEST_TRIAL else "")
+    if rate < RATE_REFUSED * cutoff_hz:
+        raise TrialError(f"{source}: sample rate {rate:.3g} Hz is below twice the smoothing cut-off {cutoff_hz:g} Hz "
+                         f"(--cutoff): the derivatives, and the torques, would be wrong; record at "
+                         f"{RATE_WARNED * cutoff_hz:g} Hz or more, or lower --cutoff to {rate / RATE_WARNED:.3g} Hz{ms}")
+    if rate < RATE_WARNED * cutoff_hz:
+        warnings.warn(f"{source}: sample rate {rate:.3g} Hz is less than {RATE_WARNED:g} times the smoothing cut-off "
+                      f"{cutoff_hz:g} Hz: the derivatives lose accuracy (17 % of a reach's peak torque at 2.5 times)",
+                      ArmrobotWarning, stacklevel=2)
+    elif ms:
+        warnings.warn(f"{source}: the trial spans {span:g} s, long for a Kinarm trial: is its time in ms?",
+                      ArmrobotWarning, stacklevel=2)
+
+
 TURN = 2 * np.pi  # rad: a Kinarm segment angle stays well within one turn
 
 

@@ -296,6 +296,27 @@ def check_references(desc: ModelDescription, source: str = "<description>") -> N
     check_planar_loops(desc, fail)
 
 
+LONGEST_OFFSET = 3.0  # m: a Kinarm with an arm spans about a metre; an offset this long looks like mm
+
+
+def _check_scale(desc: ModelDescription, source: str) -> None:
+    """Warn (ArmrobotWarning naming `source`) when a frame lies farther than :data:`LONGEST_OFFSET`
+    from its body's origin or joint: lengths in mm read as m make every torque ~10⁵-10⁶ times too big."""
+    import warnings
+
+    from armrobot.errors import ArmrobotWarning
+
+    offsets = [(f"bodies[{i}].frames.{n}", f.p) for i, b in enumerate(desc.bodies) for n, f in b.frames.items()]
+    offsets += [(f"bodies[{i}].com", np.asarray(b.com, dtype=float)) for i, b in enumerate(desc.bodies)]
+    offsets += [(f"joints[{i}].{end}", getattr(j, end).p) for i, j in enumerate(desc.joints)
+                for end in ("parent_frame", "child_frame")]
+    where, farthest = max(offsets, key=lambda o: float(np.linalg.norm(o[1])), default=("", np.zeros(3)))
+    length = float(np.linalg.norm(farthest))
+    if length > LONGEST_OFFSET:
+        warnings.warn(f"{source}: field {where} lies {length:g} m from its body's origin, long for a Kinarm and an "
+                      "arm (about 1 m): are the lengths in mm? (descriptions are in m)", ArmrobotWarning, stacklevel=2)
+
+
 def read_json_object(path: str | Path) -> dict:
     """The JSON object in file `path`; unreadable files and other JSON values raise a DescriptionError."""
     path = Path(path)
@@ -328,8 +349,10 @@ def _check_frame(frame, where: str, fail) -> None:
 
 
 def load(path: str | Path) -> ModelDescription:
-    """Read and validate a description file (JSON)."""
-    return from_dict(read_json_object(path), str(path))
+    """Read and validate a description file (JSON); warn when its lengths look like mm."""
+    desc = from_dict(read_json_object(path), str(path))
+    _check_scale(desc, str(path))
+    return desc
 
 
 def save(desc: ModelDescription, path: str | Path, force: bool = False) -> None:

@@ -11,6 +11,7 @@ joint torques TSHO = T1 − T2, TELB = T2 in N·m. Metrics per trial and joint: 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,8 +19,9 @@ import numpy as np
 
 from armrobot.data.conventions import joint_angles, joint_torques
 from armrobot.data.files import read_trial
-from armrobot.data.trial import Trial, channel
-from armrobot.errors import ArmrobotError, TrialError
+from armrobot.data.trial import Trial, channel, check_sampling
+from armrobot.errors import ArmrobotError, ArmrobotWarning, TrialError
+from armrobot.plant.motion import DEFAULT_CUTOFF_HZ
 from armrobot.models import library
 from armrobot.models.arms.anthropometry import Subject, segment
 from armrobot.models.robots import kinarm_exo_4link
@@ -59,6 +61,7 @@ class TrialResult:
     series: dict = field(default_factory=dict)
     error: str | None = None
     notes: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)  # accepted, but looks wrong (ArmrobotWarning), without the file
 
 
 def _subject(trial: Trial, params: dict) -> Subject:
@@ -125,7 +128,13 @@ def evaluate(path: str | Path, model: str = "kinarm-exo", as_condition: int | No
     `plant` ``reduced`` | ``full`` | None (reduced wherever its check passes): what the
     forward steps integrate (:func:`armrobot.plant.reduced_plant.use`)."""
     try:
-        return _evaluate(path, model, as_condition, conditions, side, forward, robot, variant, plant)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ArmrobotWarning)
+            result = _evaluate(path, model, as_condition, conditions, side, forward, robot, variant, plant)
+        if result is not None:
+            result.warnings += [str(w.message).removeprefix(f"{path}: ") for w in caught
+                                if issubclass(w.category, ArmrobotWarning)]
+        return result
     except ArmrobotError as e:  # the engine's messages name the model: say which file too
         return TrialResult(str(path), 0, error=str(e) if str(path) in str(e) else f"{path}: {e}")
     except Exception as e:  # a file we could not foresee must not stop the batch either
@@ -180,11 +189,18 @@ def _evaluate(path, model, as_condition, conditions, side, forward=None, robot="
     if condition not in conditions:
         return None
     angles = {k: trial.side_channel(k) for k in ("L1Ang", "L2Ang")}
+    check_sampling(str(path), trial.time, DEFAULT_CUTOFF_HZ)  # the chains differentiate the angles
     plant = plants_for(trial, condition, model, robot, variant)
     use(plant, plant_choice)
     chain = CONDITIONS[condition](plant, trial.time, angles)
     if forward is not None:  # the forward step through FMUs (via_fmu.py)
         chain.simulated = forward(trial, plant, chain)
+    for what, series in (("simulated angle", chain.simulated), ("robot torque", chain.robot_torques)):
+        for name, values in series.items():
+            bad = np.flatnonzero(~np.isfinite(np.asarray(values, dtype=float)))
+            if bad.size:
+                raise TrialError(f"{path}: the chain's {what} {name} is not a finite number at sample {bad[0]} "
+                                 f"(t = {trial.time[bad[0]]:g} s)")
     result = TrialResult(str(path), condition)
     recorded = dict(zip(JOINTS, joint_angles(angles["L1Ang"], angles["L2Ang"], trial.side)))
     simulated = dict(zip(JOINTS, joint_angles(chain.simulated["L1Ang"], chain.simulated["L2Ang"], trial.side)))
