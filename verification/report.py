@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import csv
 import json
+import warnings
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from armrobot.errors import ArmrobotError, write_file, written_together
+from armrobot.errors import ArmrobotError, ArmrobotWarning, write_file, written_together
 
 from .verification import (JOINTS, STUDY_VALIDATION_R, STUDY_VALIDATION_RMSE_NM, STUDY_VERIFICATION_R,
                            STUDY_VERIFICATION_RMSE_DEG, TrialResult)
@@ -192,7 +193,9 @@ def top_view(out: Path, results: list[TrialResult]) -> Path | None:
     if chosen is None:
         return None
     trial = read_trial(chosen.file)
-    plant = plants_for(trial, chosen.condition, "kinarm-exo")
+    with warnings.catch_warnings():  # the trial's own warnings were reported with it
+        warnings.simplefilter("ignore", ArmrobotWarning)
+        plant = plants_for(trial, chosen.condition, "kinarm-exo")
     desc = plant.description
     pre = channels.robot_prefix(desc)
     l1, l2 = trial.side_channel("L1Ang"), trial.side_channel("L2Ang")

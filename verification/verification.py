@@ -109,10 +109,13 @@ def plants_for(trial: Trial, condition: int, model: str, robot: str = "own", var
         model = robot
     if params:
         params = v.robot_parameters(params)
-        if condition == 1:
-            desc = library.model(kinarm_exo_4link.NAME, trial.side, params)
-        else:
-            desc = library.coupled(kinarm_exo_4link.NAME, trial.side, params, v.subject(_subject(trial, params)))
+        _, elbow = joint_angles(trial.side_channel("L1Ang"), trial.side_channel("L2Ang"), trial.side)
+        # the file's own robot: its dead centre is checked against the recorded motion, not an assumed range
+        with kinarm_exo_4link.recorded_elbow(np.degrees(elbow.min()), np.degrees(elbow.max())):
+            if condition == 1:
+                desc = library.model(kinarm_exo_4link.NAME, trial.side, params)
+            else:
+                desc = library.coupled(kinarm_exo_4link.NAME, trial.side, params, v.subject(_subject(trial, params)))
     else:
         desc = library.model(model if condition == 1 else model + library.COUPLED, trial.side,
                              v.robot_parameters(None), v.subject(None))

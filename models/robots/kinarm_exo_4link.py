@@ -18,8 +18,14 @@ which carries the hand rest, carries no loop constraint.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
+import warnings
+from collections.abc import Iterator
 from pathlib import Path
+
+from armrobot.errors import ArmrobotWarning
 
 from ..description import ModelDescription, check_references
 from ..forces import Actuator
@@ -74,16 +80,48 @@ def fit(parameters: dict, upper_arm: float, hand_rest: float) -> dict:
     return {**parameters, **dict(zip(FITTED, (upper_arm, hand_rest)))}
 
 
+# A recording's elbow motion (deg): its parameter set's dead centre is checked against it (recorded_elbow)
+_RECORDED_ELBOW: contextvars.ContextVar[tuple[float, float] | None] = contextvars.ContextVar("recorded_elbow",
+                                                                                             default=None)
+DEAD_CENTRE_MOTION_MARGIN_DEG = 10.0  # a recording this close to a dead centre: refused (transmission degenerates)
+
+
+@contextlib.contextmanager
+def recorded_elbow(low_deg: float, high_deg: float) -> Iterator[None]:
+    """Within the block, a parameter set is a recording's (its file's own): its dead centre is
+    refused only within :data:`DEAD_CENTRE_MOTION_MARGIN_DEG` of the recorded elbow motion
+    [`low_deg`, `high_deg`] and warned about (ArmrobotWarning) elsewhere in the elbow's range."""
+    token = _RECORDED_ELBOW.set((float(low_deg), float(high_deg)))
+    try:
+        yield
+    finally:
+        _RECORDED_ELBOW.reset(token)
+
+
 def _check_dead_centre(angle: float, where: str) -> None:
     """Refuse an L2_L5_ANGLE that puts the parallelogram's dead centre (the crank L3 in line
-    with L1, at elbow = L2_L5_ANGLE mod 180 deg) inside the elbow's range."""
+    with L1, at elbow = L2_L5_ANGLE mod 180 deg) inside the elbow's range, or, for a recording's
+    parameters (:func:`recorded_elbow`), near its recorded motion (elsewhere in the range: a warning)."""
     a = math.degrees(angle) % 180.0
     low, high = ELBOW_RANGE_DEG[0] - DEAD_CENTRE_MARGIN_DEG, ELBOW_RANGE_DEG[1] + DEAD_CENTRE_MARGIN_DEG
     inside = [e for e in (a - 180.0, a, a + 180.0) if low <= e <= high]
-    if inside:
-        raise P.DescriptionError(f"{where}: the crank L3 lines up with the upper arm L1 at elbow = {inside[0]:.1f} deg, "
-                                 f"inside the elbow's range [{ELBOW_RANGE_DEG[0]}, {ELBOW_RANGE_DEG[1]}] deg (a dead "
-                                 f"centre, where the parallelogram can lock or fold over); change L2_L5_ANGLE")
+    if not inside:
+        return
+    dead, assumed = inside[0], f"[{ELBOW_RANGE_DEG[0]}, {ELBOW_RANGE_DEG[1]}] deg"
+    lines_up = f"{where}: the crank L3 lines up with the upper arm L1 at elbow = {dead:.1f} deg"
+    recorded = _RECORDED_ELBOW.get()
+    if recorded is None:
+        raise P.DescriptionError(f"{lines_up}, inside the elbow's range {assumed} (a dead centre, where the "
+                                 f"parallelogram can lock or fold over); change L2_L5_ANGLE")
+    motion = f"the recorded elbow motion [{recorded[0]:.1f}, {recorded[1]:.1f}] deg"
+    distance = max(recorded[0] - dead, dead - recorded[1], 0.0)
+    if distance <= DEAD_CENTRE_MOTION_MARGIN_DEG:
+        raise P.DescriptionError(f"{lines_up}, {distance:.1f} deg from {motion} (within "
+                                 f"{DEAD_CENTRE_MOTION_MARGIN_DEG:g} deg: a dead centre, where the parallelogram can "
+                                 "lock or fold over); check L2_L5_ANGLE")
+    warnings.warn(f"{lines_up}, a dead centre inside the elbow's range {assumed}, {distance:.1f} deg from {motion}: "
+                  "the trial is evaluated; a motion nearer it would lock or fold the parallelogram",
+                  ArmrobotWarning, stacklevel=2)
 
 
 def build(parameters: str | Path | dict | None = None) -> ModelDescription:
