@@ -165,6 +165,8 @@ def replay_trial(path: str | Path, plant: str | Path, controller: str, kp: float
     out = TrialResult(str(path), trial.condition or 0)
     out.series = {"time": trial.time, "angle": {j: (np.degrees(rec[j]), np.degrees(sim[j])) for j in JOINTS},
                   "torque": {}, "segment": trial.segment, "target": trial.target,
+                  # the file's own robot parameters, which the plant FMU's robot stands in for (plant_lines)
+                  "own_parameters": bool(trial.metadata.get("robot_parameters")),
                   # a controller .fmu runs as it is: how far its built-in reference is from this trial (deg)
                   "own_reference": reference_mismatch(built_in_reference(controller), trial)
                   if controller.endswith(".fmu") else 0.0}
@@ -267,6 +269,7 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
         raise ArmrobotError(f"no trial files in {', '.join(map(str, paths))}")
     from tqdm import tqdm
 
+    print(plant_lines(plant)[0])
     jobs = [(str(f), str(plant), controller, kp, kd, ordering) for f in files]
     done = batch.run(replay_job, jobs, processes, dask,
                      lambda xs: tqdm(xs, total=len(jobs), unit="trial", desc="replay", disable=None), crashed_trial)
@@ -285,6 +288,8 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
     print(f"{len(results)} trial(s) replayed; wrote {out / 'trials.csv'}, {out / 'summary.json'} and "
           f"{len(written)} figure(s)" + (f"; removed {len(stale)} figure(s) of the earlier replay" if stale else ""))
     _warn_own_reference(controller, results)
+    for line in plant_lines(plant, results)[1:]:
+        print(f"armrobot: warning: {line}", file=sys.stderr)
     coupled = [r for r in results if r.condition in (2, 3, 4)]
     if coupled and not with_arm:  # the arm's loads are missing from such a replay
         print(f"armrobot: warning: {len(coupled)} trial(s) of conditions 2-4 (arm coupled, e.g. "
@@ -292,6 +297,25 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
               f"left out (build the plant with `armrobot build-fmu --model ROBOT+arm`)", file=sys.stderr)
     batch.report_errors(failed)
     return 2 if failed else 0
+
+
+def plant_lines(plant: str | Path, results: list[TrialResult] = ()) -> list[str]:
+    """What a replay does with the plant FMU, said before the run (the first line) and after it
+    (the rest, warnings, from the trials' results): every trial runs on the FMU's own robot, with
+    its ``side`` parameter set to the trial's side; the trial files' own robot parameters (which
+    verify uses) are not used."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(plant))
+    built = next((v.start for v in md.modelVariables if v.name == "side"), "right")
+    lines = [f"replay: plant {plant}: {md.modelName} (its own robot), built for the {built} side; each trial runs with "
+             "the FMU's side parameter set to the trial's side"]
+    own = [r for r in results if r.series.get("own_parameters")]
+    if own:
+        lines.append(f"{len(own)} of {len(results)} trial file(s) (e.g. {Path(own[0].file).name}) carry their own robot "
+                     f"parameters, which replay does not use: each ran on the plant FMU's robot ({md.modelName}); "
+                     "`armrobot verify` uses a file's own parameters")
+    return lines
 
 
 def _warn_own_reference(controller: str, results: list[TrialResult]) -> None:
