@@ -134,8 +134,8 @@ def test_replay_of_an_arm_coupled_trial_through_a_robot_only_plant_warns_once(ca
 
     assert main(["replay", _trial(2), _trial(3), "--plant", str(fmus["plant"]), "--controller",
                  str(fmus["controller"]), "--out", str(tmp_path / "out")]) == 0
-    warnings = [line for line in capsys.readouterr().err.splitlines() if "warning" in line and "arm" in line]
-    arm = [line for line in warnings if "robot-only --plant" in line]  # (the other: their own robot parameters)
+    warnings = [line for line in capsys.readouterr().err.splitlines() if line.startswith("armrobot: warning: ")]
+    arm = [line for line in warnings if "robot-only --plant" in line]  # the other: their own robot parameters
     assert len(arm) == 1 and "2 trial(s) of conditions 2-4" in arm[0]
 
 
