@@ -259,8 +259,7 @@ def cmd_verify(args) -> int:
     for r in good:
         for note in r.notes:
             print(f"armrobot: note: {r.file}: {note}", file=sys.stderr)
-        for warning in r.warnings:
-            print(f"armrobot: warning: {r.file}: {warning}", file=sys.stderr)
+    batch.report_warnings(good)
     batch.report_errors(r.error for r in failed)
     return 2 if failed else 0
 
@@ -414,6 +413,7 @@ def cmd_sweep(args) -> int:
     print("\n".join(sweep.summary_lines(list(spec.grid), good)))
     print(f"{len(good)} run(s) of {points} point(s) × {len(files)} trial file(s); "
           f"wrote {target} ({count} rows)")
+    batch.report_warnings(r for _, r in good)
     batch.report_errors(r.error for _, r in rows if r.error)
     return 2 if len(good) < len(rows) else 0
 

@@ -69,3 +69,13 @@ def test_a_parameter_set_without_a_recording_is_still_checked_against_the_assume
     params.write_text(json.dumps({"L2_L5_ANGLE": math.radians(140.0)}))
     assert main(["dof", "kinarm-exo-4link", "--params", str(params)]) == 2
     assert "inside the elbow's range [-5, 165] deg" in _lines(capsys, "error")[0]
+
+
+def test_a_sweep_says_a_trials_warning_once_over_its_points(tmp_path, capsys):
+    low, high = _recorded_elbow_deg()
+    path = _with_dead_centre_at(tmp_path, high + DEAD_CENTRE_MOTION_MARGIN_DEG + 30.0)
+    spec = tmp_path / "sweep.json"
+    spec.write_text(json.dumps({"trials": [str(path)], "grid": {"robot.MOTOR1_I": [0.007, 0.008]}}))
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "out")]) == 0
+    warned = _lines(capsys, "warning")
+    assert len(warned) == 1 and warned[0].startswith(f"armrobot: warning: {path}: ") and "the crank L3" in warned[0]

@@ -47,6 +47,13 @@ def report_errors(messages: Iterable[str]) -> None:
         print(f"armrobot: error: {message}", file=sys.stderr)
 
 
+def report_warnings(results: Iterable) -> None:
+    """Each trial's warnings (``TrialResult.warnings``) on stderr, one line per file and warning
+    (a sweep's points repeat them)."""
+    for line in dict.fromkeys(f"{r.file}: {w}" for r in results for w in r.warnings):
+        print(f"armrobot: warning: {line}", file=sys.stderr)
+
+
 def require_success(succeeded: int, errors: Iterable[str], line: str) -> None:
     """When no job of a batch succeeded (`succeeded` 0): each job's error (:func:`report_errors`),
     then ArmrobotError `line`, raised before anything is written so an earlier run's outputs stay."""
