@@ -47,8 +47,8 @@ from armrobot.cosim.ssp import open_ssp, write_ssp
 from armrobot.cosim.system import ComponentSpec, System
 from armrobot.cosim.wiring import system_of, system_with
 from armrobot.data.conventions import ANGLE_KEYS, TORQUE_KEYS, angles_from_kinarm, angles_to_kinarm, torques_from_kinarm, torques_to_kinarm
-from armrobot.data.trial import Trial, checked_point, checked_series
-from armrobot.errors import TrialError
+from armrobot.data.trial import Trial, check_sampling, checked_point, checked_series
+from armrobot.errors import ArmrobotError, TrialError
 from armrobot.fmu.builder import build_fmu
 from armrobot.fmu.controllers import build_controller_fmu
 from armrobot.models import library
@@ -57,7 +57,7 @@ from armrobot.models.description import ModelDescription
 from armrobot.plant import channels
 from armrobot.plant.audit import DofAudit, audit
 from armrobot.plant.control import closed_loop
-from armrobot.plant.dynamics import forward_dynamics
+from armrobot.plant.dynamics import check_mass, forward_dynamics
 from armrobot.plant.motion import DEFAULT_CUTOFF_HZ
 from armrobot.plant.reduced_plant import use
 from armrobot.plant.replay import coupled_outputs, initial_state, motion_from_torques, motor_torques
@@ -116,9 +116,12 @@ def inverse(target: ModelDescription | Plant, time: np.ndarray, angles: Series, 
     reduced wherever its check passes.
     """
     time = _checked_time("inverse", time)
-    angles, rates, accelerations = (checked_series(f"inverse: {name}", time, series, ANGLE_KEYS)
+    angles, rates, accelerations = (checked_series(f"inverse: {name}", time, series, ANGLE_KEYS,
+                                                   angles=name == "angles")  # rates keyed by their angle
                                     for name, series in (("angles", angles), ("rates", rates),
                                                          ("accelerations", accelerations)))
+    if rates is None or accelerations is None:  # derived by the smoothing spline: it needs the samples
+        check_sampling("inverse: time", time, cutoff_hz)
     choice, plant = plant, _plant(target)
     use(plant, choice)
     convert = (lambda d: angles_to_kinarm(d, convention) if d else None)
@@ -128,7 +131,20 @@ def inverse(target: ModelDescription | Plant, time: np.ndarray, angles: Series, 
     out.update({k: v for k, v in torques.items() if k.endswith("_torque")})
     if any(c.name.startswith("arm.") for c in plant.description.coordinates):
         out.update(coupled_outputs(plant, result))
+    _check_finite("inverse", plant, result.motion.q, time, out)
     return out
+
+
+def _check_finite(where: str, plant: Plant, q: np.ndarray, time: np.ndarray, results: Series) -> None:
+    """Refuse a result that is not a number: the model's fault if it has no mass to move (naming its
+    file), else one line naming the result and the first such sample."""
+    for name, values in results.items():
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            k = int(bad[0])
+            check_mass(plant, q[k])
+            raise ArmrobotError(f"{plant.description.label}: {where}: {name} is not a finite number at sample {k} "
+                                f"(t = {time[k]:g} s)")
 
 
 def forward(target: ModelDescription | Plant, time: np.ndarray, torques: Series | None = None,
@@ -159,21 +175,40 @@ def forward(target: ModelDescription | Plant, time: np.ndarray, torques: Series 
     start_state = initial_state(plant) if start is None else initial_state(
         plant, angles_to_kinarm(dict(start[0]), convention), angles_to_kinarm(dict(start[1]), convention))
     kinarm = torques_to_kinarm(dict(torques), convention) if torques else {}
-    if controllers:
-        desc = plant.description
-        pre = channels.robot_prefix(desc)
-        loads = channels.loads_from_channel_torques(desc, {pre + k: v for k, v in kinarm.items()})
-        motion = forward_dynamics(plant, time, loads, *start_state, max_step=max_step,
-                                  controller=closed_loop(plant, list(controllers)))
-        values = {n: motion.q[:, i] for i, n in enumerate(plant.names)}
-        angles = channels.angles(desc, values, [o.name for o in desc.outputs if o.kind == "angle"])
-        outputs = {k[len(pre):] if pre and k.startswith(pre) else k: v for k, v in angles.items()}
-    else:
-        zero = np.zeros_like(time)
-        _, outputs = motion_from_torques(plant, time, {k: kinarm.get(k, zero) for k in ("motor1", "motor2")},
-                                         start_state)
+    try:
+        if controllers:
+            desc = plant.description
+            pre = channels.robot_prefix(desc)
+            loads = channels.loads_from_channel_torques(desc, {pre + k: v for k, v in kinarm.items()})
+            motion = forward_dynamics(plant, time, loads, *start_state, max_step=max_step,
+                                      controller=closed_loop(plant, _checked_controllers(plant, controllers)))
+            values = {n: motion.q[:, i] for i, n in enumerate(plant.names)}
+            angles = channels.angles(desc, values, [o.name for o in desc.outputs if o.kind == "angle"])
+            outputs = {k[len(pre):] if pre and k.startswith(pre) else k: v for k, v in angles.items()}
+        else:
+            zero = np.zeros_like(time)
+            _, outputs = motion_from_torques(plant, time, {k: kinarm.get(k, zero) for k in ("motor1", "motor2")},
+                                             start_state)
+    except ArmrobotError:
+        check_mass(plant, start_state[0])  # a model with no mass to move: the description's fault, said so
+        raise
     outputs.update(angles_from_kinarm({k: outputs[k] for k in ("L1Ang", "L2Ang")}, convention))
     return outputs
+
+
+def _checked_controllers(plant: Plant, controllers: Sequence[Controller]) -> list:
+    """`controllers`, each of whose inputs is checked to be a variable of `plant` before the run
+    (ArmrobotError naming the controller, the variable and close names)."""
+    from armrobot.names import did_you_mean
+    from armrobot.plant.control import variables
+
+    known = variables(plant, plant.default_coordinates(), np.zeros(plant.n))
+    for c in controllers:
+        unknown = [n for n in getattr(c, "inputs", ()) if n not in known]
+        if unknown:
+            raise ArmrobotError(f"forward: controller {type(c).__name__}: input {unknown[0]!r} is not a variable of "
+                                f"{plant.description.label}{did_you_mean(unknown[0], known)}")
+    return list(controllers)
 
 
 def _checked_time(where: str, time) -> np.ndarray:
@@ -190,26 +225,25 @@ def bundled_trials(condition: int | None = None) -> list[Path]:
 
 @dataclass
 class Verification:
-    """What :func:`verify` found: the evaluated trials, the failed ones and the summary
-    (mean ± SD per condition, joint and metric, as ``summary.json`` holds it)."""
+    """What :func:`verify` found: the evaluated trials, the failed ones, the summary (mean ± SD
+    per condition, joint and metric, as ``summary.json`` holds it) and a note of what it chose."""
 
     trials: list = field(default_factory=list)
     failed: list = field(default_factory=list)
     summary: dict = field(default_factory=dict)
+    note: str = ""  # what the run chose for the user, e.g. the bundled synthetic set when no paths were given
 
     def write(self, out: str | Path, force: bool = False) -> list[Path]:
-        """Write ``trials.csv`` and ``summary.json`` into folder `out` (kept unless `force`); returns their paths."""
-        from armrobot.errors import make_folder, refuse_overwrite
+        """Write ``trials.csv``, ``summary.json`` and the figures into folder `out`, as ``armrobot
+        verify`` does: an earlier run's results there are kept unless `force`, and replaced
+        together or not at all; returns the written paths (the two tables first)."""
+        from armrobot.errors import make_folder
         from armrobot.verification import report
 
         out = Path(out)
-        paths = [out / "trials.csv", out / "summary.json"]
-        for p in paths:
-            refuse_overwrite(p, force)
+        report.check_earlier(out, force, report.verify_figure)
         make_folder(out)  # a file in its place: one OutputError line, as the commands' --out
-        report.write_trials_csv(paths[0], self.trials)
-        report.write_summary(paths[1], self.summary)
-        return paths
+        return report.write_results(out, self.trials, self.summary)[0]
 
 
 def verify(paths: Iterable[str | Path] | None = None, model: str = "kinarm-exo", conditions: Sequence[int] = (1, 2, 3, 4),
@@ -217,7 +251,8 @@ def verify(paths: Iterable[str | Path] | None = None, model: str = "kinarm-exo",
            plant: str | None = None, robot: str = "own", via_fmu: bool = False) -> Verification:
     """The study's verification and validation (its Tables 4 and 5) over trial files.
 
-    `paths`: files or folders (.c3d, .csv, .mot, .sto; default the bundled synthetic set);
+    `paths`: files or folders (.c3d, .csv, .mot, .sto); None (the default) is the bundled
+    synthetic set, and ``note`` says so; an empty list (a glob that matched nothing) is refused;
     `model` the robot for files that carry no robot parameters; `conditions` those to
     run; `as_condition` the condition of files that do not say it; `side` the side of
     files that hold both. `jobs` local processes, or `dask` a Dask scheduler's address
@@ -228,14 +263,12 @@ def verify(paths: Iterable[str | Path] | None = None, model: str = "kinarm-exo",
     A path that does not exist raises :class:`armrobot.errors.TrialError` before any trial runs;
     a bad file is returned in ``failed`` with its error, the others are evaluated.
     """
-    from armrobot.data.files import trial_files
-    from armrobot.verification.synthetic import bundled_dir
-    from armrobot.verification.verification import evaluate_trials, summarise
+    from armrobot.verification.verification import evaluate_trials, summarise, trial_selection
 
-    files = trial_files([Path(p) for p in paths] if paths else [bundled_dir()])
+    files, note = trial_selection(None if paths is None else [Path(p) for p in paths])
     good, failed = evaluate_trials(files, model, as_condition, tuple(conditions), side, robot, plant, via_fmu, jobs,
                                    dask)
-    return Verification(good, failed, summarise(good))
+    return Verification(good, failed, summarise(good), note)
 
 
 def cosimulate_ssp(path: str | Path, out: str | Path, stop_time: float | None = None, step: float | None = None,

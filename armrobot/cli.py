@@ -9,12 +9,13 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import warnings
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import ArmrobotError, AssemblyError, check_out_folder, make_folder
+from armrobot.errors import ArmrobotError, AssemblyError, DescriptionError, check_out_folder, make_folder
 
 SIDES = ("right", "left")
 USER_HELP = """\
@@ -81,13 +82,26 @@ def _plant(desc):
 
 @contextmanager
 def _naming(path):
-    """Errors about a file's data name the file (the engine's own messages name the model)."""
+    """Errors and warnings about a file's data name the file (the engine's own messages name the
+    model); a DescriptionError is the model's, reported under its own name (its file, for a
+    description file)."""
+    from armrobot.errors import ArmrobotWarning
+
+    caught: list = []
     try:
-        yield
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ArmrobotWarning)
+            yield
     except ArmrobotError as e:
-        if str(path) in str(e):
+        if str(path) in str(e) or isinstance(e, DescriptionError):
             raise
         raise type(e)(f"{path}: {e}") from None
+    finally:  # outside the recording: shown as warnings are (one armrobot: warning: line each)
+        for w in caught:
+            message = str(w.message)
+            if issubclass(w.category, ArmrobotWarning) and str(path) not in message:
+                message = f"{path}: {message}"
+            warnings.showwarning(message, w.category, w.filename, w.lineno)
 
 
 def cmd_dof(args) -> int:
@@ -133,7 +147,7 @@ def cmd_forward(args) -> int:
     from armrobot import api
     from armrobot.data import csvfile
     from armrobot.data.files import read_trial
-    from armrobot.data.trial import channel, recorded_angles
+    from armrobot.data.trial import channel, check_sampling, recorded_angles
     from armrobot.plant.replay import trial_start
 
     desc = _model(args)
@@ -144,6 +158,8 @@ def cmd_forward(args) -> int:
         trial = read_trial(args.trial, args.side)  # by suffix, as verify reads it
         angles, rates, _ = recorded_angles(trial)
         with _naming(args.trial):
+            if not rates:  # the start rates from the smoothing spline
+                check_sampling(str(args.trial), trial.time, args.cutoff)
             start = trial_start(trial.time, angles, rates, args.cutoff)
     with _naming(args.torques):
         outputs = api.forward(desc, table.time, torques, start, convention=args.convention, plant=args.plant)
@@ -194,11 +210,9 @@ def cmd_verify(args) -> int:
     """Replay trials through the study's chains; print Tables 4 and 5; write trials.csv, summary.json, figures."""
     from tqdm import tqdm
 
-    from armrobot.data.files import trial_files
     from armrobot.verification import batch, report
-    from armrobot.verification.synthetic import bundled_dir
-    from armrobot.verification.verification import check_robot, evaluate_trials, summarise
-    from armrobot.viewer import report_of_verification
+    from armrobot.verification.verification import check_robot, evaluate_trials, summarise, trial_selection
+    from armrobot.viewer import REPORT, report_of_verification
 
     try:
         conditions = tuple(int(c) for c in args.conditions.split(","))
@@ -209,15 +223,13 @@ def cmd_verify(args) -> int:
     check_robot(args.robot, "--robot")
     out = Path(args.out)
     check_out_folder(out)
-    files = trial_files(args.paths or [bundled_dir()], exclude=out)
+    files, note = trial_selection(args.paths or None, exclude=out)  # no PATHS at all: the bundled set, said so
     if not files:
         raise ArmrobotError(f"no trial files (.c3d, .csv, .mot, .sto) in {', '.join(map(str, args.paths))}")
-    earlier = [p for p in (out.glob("*") if out.is_dir() else [])
-               if p.name in ("trials.csv", "summary.json", "top_view.png", "report.html") or p.name.startswith("condition")]
-    if earlier and not args.force:
-        raise ArmrobotError(f"{out}: holds results of an earlier run (e.g. {earlier[0].name}); use --force to overwrite")
-    targets = [out / n for n in ("trials.csv", "summary.json")]
+    report.check_earlier(out, args.force, lambda name: report.verify_figure(name) or name == REPORT)
     print(report.setup_line(args.robot, args.model, args.plant, args.via_fmu))
+    if note:
+        print(note)
     bar = dict(total=len(files), unit="trial", desc="verify", disable=None)
     good, failed = evaluate_trials(files, args.model, args.as_condition, conditions, args.side, args.robot,
                                    args.plant, args.via_fmu, args.jobs, args.dask, lambda xs: tqdm(xs, **bar))
@@ -235,18 +247,15 @@ def cmd_verify(args) -> int:
 
         print("\n".join(comparison(good)))
         print()
-    report.write_trials_csv(targets[0], good)
-    report.write_summary(targets[1], summary)
-    figures = report.figures(out, good)
-    view = report.top_view(out, good)
-    stale = report.remove_stale_figures(out, figures + ([view] if view else []))
-    print(f"{len(good)} trial(s) evaluated; wrote {targets[0]}, {targets[1]} and {len(figures) + bool(view)} figure(s) in {out}"
+    written, stale = report.write_results(out, good, summary)
+    print(f"{len(good)} trial(s) evaluated; wrote {written[0]}, {written[1]} and {len(written) - 2} figure(s) in {out}"
           + (f"; removed {len(stale)} figure(s) of the earlier run" if stale else ""))
     _report(args, lambda: report_of_verification(good, out, report.setup_line(args.robot, args.model, args.plant,
                                                                                args.via_fmu)))
     for r in good:
         for note in r.notes:
             print(f"armrobot: note: {r.file}: {note}", file=sys.stderr)
+    batch.report_warnings(good)
     batch.report_errors(r.error for r in failed)
     return 2 if failed else 0
 
@@ -386,13 +395,16 @@ def cmd_export_osim(args) -> int:
 
 def cmd_import_osim(args) -> int:
     from armrobot.errors import refuse_overwrite
-    from armrobot.export.opensim_import import import_osim
+    from armrobot.export.opensim_import import arm_note, import_osim
 
     refuse_overwrite(args.out, args.force)  # before OpenSim reads the model
     like = _model(args) if args.model else None  # the model the file was exported from
     desc = import_osim(args.osim, args.out, args.force, like)
     print(f"wrote {args.out} ({desc.name}: {len(desc.bodies)} bodies, {len(desc.joints)} joints, "
           f"{len(desc.constraints)} loop constraints, {len(desc.actuators)} actuators)")
+    note = arm_note(args.osim, desc, args.model)
+    if note:
+        print(f"armrobot: note: {note}", file=sys.stderr)
     return 0
 
 
@@ -400,10 +412,9 @@ def cmd_sweep(args) -> int:
     """The verification pipeline over a grid of model variants; one table (sweep.csv)."""
     from tqdm import tqdm
 
-    from armrobot.data.files import trial_files
     from armrobot.errors import refuse_overwrite
     from armrobot.verification import batch, sweep
-    from armrobot.verification.synthetic import bundled_dir
+    from armrobot.verification.verification import trial_selection
 
     spec = sweep.read_spec(args.spec)
     out = Path(args.out)
@@ -411,9 +422,12 @@ def cmd_sweep(args) -> int:
     target = out / "sweep.csv"
     refuse_overwrite(target, args.force)
     with _naming(f"{args.spec}: trials"):
-        files = trial_files(spec.trials or [bundled_dir()], exclude=out)
+        files, note = trial_selection(spec.trials, exclude=out, where="trials")  # no field: the bundled set
     if not files:
-        raise ArmrobotError(f"{args.spec}: no trial files (.c3d, .csv, .mot, .sto) in {', '.join(spec.trials)}")
+        raise ArmrobotError(f"{args.spec}: no trial files (.c3d, .csv, .mot, .sto) in "
+                            f"{', '.join(spec.trials or ['the bundled set'])}")
+    if note:
+        print(note)
     points = len(spec.points())  # an empty grid is one point: the nominal model
     runs = points * len(files)
     rows = sweep.run(spec, files, args.jobs, args.dask, lambda xs: tqdm(xs, total=runs, unit="run", desc="sweep",
@@ -426,6 +440,7 @@ def cmd_sweep(args) -> int:
     print("\n".join(sweep.summary_lines(list(spec.grid), good)))
     print(f"{len(good)} run(s) of {points} point(s) × {len(files)} trial file(s); "
           f"wrote {target} ({count} rows)")
+    batch.report_warnings(r for _, r in good)
     batch.report_errors(r.error for _, r in rows if r.error)
     return 2 if len(good) < len(rows) else 0
 
@@ -469,17 +484,19 @@ def _reference(args):
 
 def controller_of(args):
     """The Python controller of a build-controller-fmu command line (the FMU's twin)."""
+    from armrobot.controllers.assist import KD as ASSIST_KD
     from armrobot.controllers.assist import AssistAsNeeded
-    from armrobot.controllers.pd import PD
+    from armrobot.controllers.pd import KD, PD
     from armrobot.controllers.table import torque_table
     from armrobot.controllers.torques import ROBOT_OUTPUTS, Passive, Share, TorqueReplay
 
     if args.kind in ("torque-replay", "share") and not args.torques:
         raise ArmrobotError(f"build-controller-fmu {args.kind}: give --torques CSV")
     if args.kind == "pd":
-        return PD(_reference(args), args.kp, args.kd)
+        return PD(_reference(args), args.kp, KD if args.kd is None else args.kd)
     if args.kind == "assist-as-needed":
-        return AssistAsNeeded(_reference(args), args.kd, args.lam, args.gain, args.forgetting, args.grid)
+        return AssistAsNeeded(_reference(args), ASSIST_KD if args.kd is None else args.kd, args.lam, args.gain,
+                              args.forgetting, args.grid)
     outputs = tuple(args.outputs.split(",")) if args.outputs else None
     if args.kind == "torque-replay":
         return TorqueReplay(torque_table(args.torques), outputs=outputs, delay=args.delay)
@@ -580,6 +597,9 @@ def _batch_options(s) -> None:
 
 def _cosim_parsers(sub) -> None:
     """The co-simulation commands: build-controller-fmu, system, cosim, replay."""
+    from armrobot.controllers.assist import KD as ASSIST_KD
+    from armrobot.controllers.pd import KD, KP
+
     s = sub.add_parser("build-controller-fmu", help="build a controller FMU (C, FMI 2.0 / 3.0 co-simulation)")
     s.add_argument("kind", choices=("pd", "torque-replay", "passive", "share", "assist-as-needed"))
     s.add_argument("--fmi", type=int, choices=(2, 3), default=2)
@@ -593,8 +613,9 @@ def _cosim_parsers(sub) -> None:
                      help="--target: out to it, back from it, or both (default: out and back)")
     ref.add_argument("--duration", type=float, default=1.0, help="--target: time of each movement (s), default 1")
     ref.add_argument("--side", choices=SIDES, default="right")
-    s.add_argument("--kp", type=float, default=40.0, help="pd: position gain (N·m/rad), default 40")
-    s.add_argument("--kd", type=float, default=1.5, help="pd, assist-as-needed: rate gain (N·m·s/rad), default 1.5")
+    s.add_argument("--kp", type=float, default=KP, help=f"pd: position gain (N·m/rad), default {KP:g}")
+    s.add_argument("--kd", type=float, help=f"pd, assist-as-needed: rate gain (N·m·s/rad), default {KD:g} "
+                   f"(assist-as-needed: {ASSIST_KD:g})")
     s.add_argument("--lam", type=float, default=20.0, help="assist-as-needed: lambda of s = de/dt + lambda e (1/s)")
     s.add_argument("--gain", type=float, default=20.0, help="assist-as-needed: adaptation gain (N·m/rad)")
     s.add_argument("--forgetting", type=float, default=1.0, help="assist-as-needed: forgetting time constant (s)")
@@ -641,8 +662,9 @@ def _cosim_parsers(sub) -> None:
     s.add_argument("trials", nargs="+", type=Path, help="trial files or folders")
     s.add_argument("--plant", required=True, type=Path, help="the plant FMU (armrobot build-fmu)")
     s.add_argument("--controller", required=True, help="a kind (pd, assist-as-needed), a controller .fmu or module:Class")
-    s.add_argument("--kp", type=float, default=200.0, help="gain of a controller built per trial (N·m/rad), default 200")
-    s.add_argument("--kd", type=float, default=5.0, help="rate gain of a controller built per trial (N·m·s/rad), default 5")
+    s.add_argument("--kp", type=float, default=KP, help=f"gain of a controller built per trial (N·m/rad), default {KP:g}")
+    s.add_argument("--kd", type=float, default=KD,
+                   help=f"rate gain of a controller built per trial (N·m·s/rad), default {KD:g}")
     s.add_argument("--ordering", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
     _batch_options(s)
     s.add_argument("--out", type=Path, default=Path("out/replay"), help="folder for trials.csv, summary.json, figures")
@@ -816,9 +838,23 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+_show_warning = warnings.showwarning
+
+
+def _warn(message, category, filename, lineno, file=None, line=None) -> None:
+    """An ArmrobotWarning as one line (others as Python prints them)."""
+    from armrobot.errors import ArmrobotWarning
+
+    if issubclass(category, ArmrobotWarning):
+        print(f"armrobot: warning: {message}", file=sys.stderr)
+    else:
+        _show_warning(message, category, filename, lineno, file, line)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script."""
     args = parser().parse_args(argv)
+    warnings.showwarning = _warn
     try:
         cutoff = getattr(args, "cutoff", 1.0)
         if not (np.isfinite(cutoff) and cutoff > 0):
@@ -826,6 +862,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except ArmrobotError as e:
         print(f"armrobot: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:  # the machine's (a full disk, a quota, permissions) where no writer names its file itself
+        print(f"armrobot: error: {e.filename or 'armrobot'}: {e.strerror or e}", file=sys.stderr)
         return 2
 
 

@@ -102,6 +102,37 @@ def check_samples(source: str, name: str, values: np.ndarray, time: np.ndarray |
         raise TrialError(f"{source}: channel {name!r} sample {k}{at} is not a finite number")
 
 
+# The smoothing spline's cut-off against the sample rate: below 2 cut-offs (its Nyquist rate) the
+# samples cannot hold what the spline passes; below 5 the derivatives lose accuracy (a 1 s reach at
+# cut-off 20 Hz: 17 % of its peak torque at 50 Hz, 3 % at 100 Hz, 0.8 % at 200 Hz).
+RATE_REFUSED, RATE_WARNED = 2.0, 5.0  # sample rate / cut-off
+LONGEST_TRIAL = 600.0  # s: a Kinarm trial lasts seconds to a minute or two; longer looks like time in ms
+
+
+def check_sampling(source: str, time: np.ndarray, cutoff_hz: float) -> None:
+    """Refuse (TrialError naming `source`) a trial sampled too slowly to differentiate with the
+    smoothing cut-off `cutoff_hz` (Hz); warn (:class:`~armrobot.errors.ArmrobotWarning`) when it is
+    only a little faster, or when its time span is implausible for a Kinarm trial (time in ms?)."""
+    import warnings
+
+    from armrobot.errors import ArmrobotWarning
+
+    rate = float(1.0 / np.median(np.diff(time)))
+    span = float(time[-1] - time[0])
+    ms = (f"; the trial spans {span:g} s: is its time in ms?" if span > LONGEST_TRIAL else "")
+    if rate < RATE_REFUSED * cutoff_hz:
+        raise TrialError(f"{source}: sample rate {rate:.3g} Hz is below twice the smoothing cut-off {cutoff_hz:g} Hz "
+                         f"(--cutoff): the derivatives, and the torques, would be wrong; record at "
+                         f"{RATE_WARNED * cutoff_hz:g} Hz or more, or lower --cutoff to {rate / RATE_WARNED:.3g} Hz{ms}")
+    if rate < RATE_WARNED * cutoff_hz:
+        warnings.warn(f"{source}: sample rate {rate:.3g} Hz is less than {RATE_WARNED:g} times the smoothing cut-off "
+                      f"{cutoff_hz:g} Hz: the derivatives lose accuracy (17 % of a reach's peak torque at 2.5 times)",
+                      ArmrobotWarning, stacklevel=2)
+    elif ms:
+        warnings.warn(f"{source}: the trial spans {span:g} s, long for a Kinarm trial: is its time in ms?",
+                      ArmrobotWarning, stacklevel=2)
+
+
 TURN = 2 * np.pi  # rad: a Kinarm segment angle stays well within one turn
 
 
@@ -144,11 +175,13 @@ def infer_side(channels: dict, source: str) -> str:
     return sides[0]
 
 
-def checked_series(source: str, time, series: dict | None, keys: tuple[str, ...], required: bool = True) -> dict | None:
+def checked_series(source: str, time, series: dict | None, keys: tuple[str, ...], required: bool = True,
+                   angles: bool = True) -> dict | None:
     """`series` ({key: samples at `time`}) checked as a trial's channels are: `time` (s)
     finite and strictly increasing, each of `keys` present (unless not `required`: then
-    those given), as long as `time`, finite and, for an angle (``…Ang``), in rad. Unknown
-    keys are refused. Errors name `source` (e.g. ``inverse: angles``), the key and sample."""
+    those given), as long as `time`, finite and, for angles (``…Ang`` keys, unless `angles` is
+    false: rates or accelerations keyed by their angle), in rad. Unknown keys are refused.
+    Errors name `source` (e.g. ``inverse: angles``), the key and sample."""
     if series is None:
         return None
     unknown = sorted(set(series) - set(keys))
@@ -159,6 +192,10 @@ def checked_series(source: str, time, series: dict | None, keys: tuple[str, ...]
         raise TrialError(f"{source}: missing key {missing[0]!r} (expected {', '.join(keys)})")
     present = {k: np.atleast_1d(np.asarray(series[k], dtype=float)) for k in keys if k in series}
     trial = Trial(time, present, source=source)
+    if not angles:  # a rate of 10 rad/s is a fast reach, not degrees: finite is what is asked of it
+        for k, values in trial.channels.items():
+            check_samples(source, k, values, trial.time)
+        return dict(trial.channels)
     return {k: trial.get(k) for k in present}
 
 

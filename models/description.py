@@ -9,6 +9,7 @@ name it references exists; errors name the file and the field.
 from __future__ import annotations
 
 import json
+import sys
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -167,6 +168,26 @@ def from_dict(d: dict, source: str = "<description>", schema: bool = True) -> Mo
     return desc
 
 
+def _check_tree(desc: ModelDescription, fail) -> None:
+    """The joints form a tree rooted at ground: no body is its own parent or the child of two
+    joints (a loop closes with a constraint), and every joint's parent leads back to ground."""
+    parent_joint: dict[str, int] = {}
+    for i, j in enumerate(desc.joints):
+        if j.parent == j.child:
+            fail(f"joints[{i}]", f"body {j.child!r} is its own parent")
+        if j.child in parent_joint:
+            fail(f"joints[{i}].child", f"body {j.child!r} is the child of two joints, {desc.joints[parent_joint[j.child]].name!r} "
+                 f"and {j.name!r}; a tree joint has one parent (close a loop with a constraint)")
+        parent_joint[j.child] = i
+    for i, j in enumerate(desc.joints):
+        seen, body = [j.child], j.parent
+        while body != GROUND and body in parent_joint:
+            if body in seen:
+                fail(f"joints[{i}].parent", f"the joints form a cycle without ground: {' <- '.join(seen + [body])}")
+            seen.append(body)
+            body = desc.joints[parent_joint[body]].parent
+
+
 def _check_couplers(desc: ModelDescription, fail) -> None:
     """Couplers tie two different, existing, unlocked coordinates by a finite, non-zero slope."""
     by_name = {c.name: c for c in desc.coordinates}
@@ -234,6 +255,7 @@ def check_references(desc: ModelDescription, source: str = "<description>") -> N
                 fail(f"joints[{i}].{end}", f"unknown body {getattr(j, end)!r}")
         if j.child == GROUND:
             fail(f"joints[{i}].child", "ground cannot be a joint's child")
+    _check_tree(desc, fail)
     for i, c in enumerate(desc.constraints):
         for end in ("body_a", "body_b"):
             if getattr(c, end) not in known:
@@ -274,6 +296,27 @@ def check_references(desc: ModelDescription, source: str = "<description>") -> N
     check_planar_loops(desc, fail)
 
 
+LONGEST_OFFSET = 3.0  # m: a Kinarm with an arm spans about a metre; an offset this long looks like mm
+
+
+def _check_scale(desc: ModelDescription, source: str) -> None:
+    """Warn (ArmrobotWarning naming `source`) when a frame lies farther than :data:`LONGEST_OFFSET`
+    from its body's origin or joint: lengths in mm read as m make every torque ~10⁵-10⁶ times too big."""
+    import warnings
+
+    from armrobot.errors import ArmrobotWarning
+
+    offsets = [(f"bodies[{i}].frames.{n}", f.p) for i, b in enumerate(desc.bodies) for n, f in b.frames.items()]
+    offsets += [(f"bodies[{i}].com", np.asarray(b.com, dtype=float)) for i, b in enumerate(desc.bodies)]
+    offsets += [(f"joints[{i}].{end}", getattr(j, end).p) for i, j in enumerate(desc.joints)
+                for end in ("parent_frame", "child_frame")]
+    where, farthest = max(offsets, key=lambda o: float(np.linalg.norm(o[1])), default=("", np.zeros(3)))
+    length = float(np.linalg.norm(farthest))
+    if length > LONGEST_OFFSET:
+        warnings.warn(f"{source}: field {where} lies {length:g} m from its body's origin, long for a Kinarm and an "
+                      "arm (about 1 m): are the lengths in mm? (descriptions are in m)", ArmrobotWarning, stacklevel=2)
+
+
 def read_json_object(path: str | Path) -> dict:
     """The JSON object in file `path`; unreadable files and other JSON values raise a DescriptionError."""
     path = Path(path)
@@ -286,6 +329,12 @@ def read_json_object(path: str | Path) -> dict:
         where = (f": {e.msg}{'' if e.msg.endswith(' at') else ' at'} line {e.lineno}, column {e.colno}"
                  if isinstance(e, json.JSONDecodeError) else "")
         raise DescriptionError(f"{path}: not valid JSON{where}") from None
+    except RecursionError:
+        raise DescriptionError(f"{path}: not valid JSON here: arrays or objects nested too deep for the reader "
+                               "(a description nests a few levels)") from None
+    except ValueError:  # Python's limit on an integer's digits
+        raise DescriptionError(f"{path}: not valid JSON here: a number of more than {sys.get_int_max_str_digits()} "
+                               "digits") from None
     if not isinstance(d, dict):
         raise DescriptionError(f"{path}: field (top level): expected a JSON object")
     return d
@@ -300,8 +349,10 @@ def _check_frame(frame, where: str, fail) -> None:
 
 
 def load(path: str | Path) -> ModelDescription:
-    """Read and validate a description file (JSON)."""
-    return from_dict(read_json_object(path), str(path))
+    """Read and validate a description file (JSON); warn when its lengths look like mm."""
+    desc = from_dict(read_json_object(path), str(path))
+    _check_scale(desc, str(path))
+    return desc
 
 
 def save(desc: ModelDescription, path: str | Path, force: bool = False) -> None:

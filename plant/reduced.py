@@ -87,8 +87,8 @@ class EquivalenceReport:
 
     @property
     def worst(self) -> TermResidual:
-        """The term with the largest residual."""
-        return max(self.terms, key=lambda t: t.residual)
+        """The term with the largest residual (one that is not a number first)."""
+        return max(self.terms, key=lambda t: math.inf if math.isnan(t.residual) else t.residual)
 
     @property
     def passed(self) -> bool:
@@ -425,7 +425,11 @@ def _relative_residuals(comparisons: list[_Comparison], sampler: _Sampler) -> li
         else:
             full = [c.values[term][0] for c in comparisons]
         scale = max(floors.get(term, 0.0), max(float(np.abs(f).max()) for f in full))
-        errors = [float(np.abs(c.values[term][0] - c.values[term][1]).max()) / scale if scale > 0 else 0.0
+        finite = all(np.all(np.isfinite(c.values[term][0])) and np.all(np.isfinite(c.values[term][1]))
+                     for c in comparisons)
+        # a term that is not a number anywhere (a body of no mass) fails: max() would pass over a NaN
+        errors = [math.nan if not finite else
+                  float(np.abs(c.values[term][0] - c.values[term][1]).max()) / scale if scale > 0 else 0.0
                   for c in comparisons]
         k = next((i for i, e in enumerate(errors) if math.isnan(e)), int(np.argmax(errors)))  # NaN is worst
         out.append(TermResidual(term, errors[k], comparisons[k].state))
@@ -463,7 +467,12 @@ def _derive(description: ModelDescription, samples: int, checks: int, seed: int
             ) -> tuple[ReducedEquations, EquivalenceReport]:
     _require_two_rotations(description)
     sampler = _Sampler.of(description)
-    equations = _fit(sampler, sampler.states(samples, np.random.default_rng(seed)))
+    states = sampler.states(samples, np.random.default_rng(seed))
+    equations = _fit(sampler, states)
+    if not np.all(np.isfinite(equations.mass)):  # no mass to move: the description's fault, said as the full plant says it
+        from .dynamics import check_mass
+
+        check_mass(sampler.loaded, states[0][1])
     report = check(description, equations, checks, seed + 1, sampler)
     if not report.passed:
         raise NotReducible(report.summary(), report)

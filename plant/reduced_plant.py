@@ -21,7 +21,7 @@ from scipy.interpolate import CubicHermiteSpline
 
 from armrobot.errors import ArmrobotError
 
-from .dynamics import MixedResult, Motion, check_loads, check_ranges, equal_steps, prescribed_series
+from .dynamics import MixedResult, Motion, check_loads, check_ranges, check_trajectory, equal_steps, prescribed_series
 from .motion import DEFAULT_CUTOFF_HZ
 from .reduced import ForceMap, NotReducible, ReducedEquations, _terms_function, derive
 from .stepping import SteppingPlant
@@ -115,15 +115,16 @@ class ReducedPlant:
             self.check(x, time + (k + 1) * h, checks or ())
         return x
 
-    def ieee_step(self, x: State, h: float, loads: tuple[float, float]) -> State:
-        """:meth:`rk4_step` with held loads in IEEE arithmetic, as C computes it: where math's
-        functions raise, numpy's give inf or NaN, which :meth:`check` then names."""
+    def ieee_step(self, x: State, h: float, u0: tuple[float, float], um: tuple[float, float] | None = None,
+                  u1: tuple[float, float] | None = None) -> State:
+        """:meth:`rk4_step` (the loads held unless `um`, `u1` are given) in IEEE arithmetic, as C
+        computes it: where math's functions raise, numpy's give inf or NaN, which :meth:`check` names."""
         import numpy as np
 
         terms = _terms_function(self.equations, np.cos, np.sin)
         with np.errstate(all="ignore"):
             acc = _acceleration_function(terms, self.forces, ieee=True)
-            return tuple(float(v) for v in self.rk4_step(tuple(map(np.float64, x)), h, loads, loads, loads, acc))
+            return tuple(float(v) for v in self.rk4_step(tuple(map(np.float64, x)), h, u0, um or u0, u1 or u0, acc))
 
     def check(self, x: State, time: float, checks) -> None:
         """Raise StepRefused naming the first component of `x` that is not finite, else the first
@@ -272,13 +273,14 @@ def reduced_forward(reduced: ReducedPlant, times: np.ndarray, loads: dict[str, n
     middles = _reduced_series(reduced, loads, times, grid[:-1] + h / 2)
     c = reduced.native() if native else None
     x0 = reduced.reduced_state(q0, v0)
+    X = np.empty((steps + 1, 4))
+    X[0] = x0
     if c is not None and controller is None:
         X, outcome = c.forward(x0, h, float(grid[0]), ends, middles)
-        if outcome.kind:
-            raise reduced.refusal(outcome)
+        if outcome.kind:  # the steps up to the refused one, said as the full plant says it
+            _refuse(reduced, grid, X[: int(outcome.steps) + 2], outcome)
     else:
-        X = np.empty((steps + 1, 4))
-        x = X[0] = x0
+        x = x0
         for k in range(steps):
             held = (0.0, 0.0)
             if controller is not None:
@@ -286,19 +288,37 @@ def reduced_forward(reduced: ReducedPlant, times: np.ndarray, loads: dict[str, n
             u0, um, u1 = ((float(u[0]) + held[0], float(u[1]) + held[1]) for u in (ends[k], middles[k], ends[k + 1]))
             if c is not None:  # one step in C
                 step, outcome = c.forward(x, h, float(grid[k]), np.array([u0, u1]), np.array([um]))
+                X[k + 1] = step[1]
                 if outcome.kind:
-                    raise reduced.refusal(outcome)
+                    _refuse(reduced, grid, X[: k + 2], outcome)
                 x = tuple(step[1])
-            else:
+                continue
+            try:
                 x = reduced.rk4_step(x, h, u0, um, u1)
-                reduced.check(x, float(grid[0]) + (k + 1) * h, reduced.range_checks)
+            except (ArithmeticError, ValueError):  # math raises where C gets inf or NaN
+                x = reduced.ieee_step(x, h, u0, um, u1)
             X[k + 1] = x
+            try:
+                reduced.check(x, float(grid[0]) + (k + 1) * h, reduced.range_checks)
+            except StepRefused as refused:
+                _refuse(reduced, grid, X[: k + 2], refused)
     spline = CubicHermiteSpline(grid, X[:, :2], X[:, 2:], axis=0)
     theta, w = spline(times), spline.derivative()(times)
     eq = reduced.equations
     reduced.plant.recorded = lambda: (np.column_stack([grid - grid[0], eq.coordinates_at(X[:, :2])]),
                                       np.column_stack([grid - grid[0], eq.rates_at(X[:, 2:])]))
     return Motion(times, eq.coordinates_at(theta), eq.rates_at(w))
+
+
+def _refuse(reduced: ReducedPlant, grid: np.ndarray, X: np.ndarray, why) -> None:
+    """Raise for a run refused at its last step in X (the states from the start): the first
+    coordinate out of its range or not finite, its value, the step and its time, in the words every
+    in-process route uses (:func:`~armrobot.plant.dynamics.check_trajectory`); `why` (a C step's
+    outcome or a StepRefused) if that finds nothing the check found."""
+    q = reduced.equations.coordinates_at(X[:, :2])
+    q[~np.isfinite(X[:, :2]).all(axis=1)] = np.nan  # a diverged state is not finite anywhere
+    check_trajectory(reduced.plant, grid[: len(X)], q, "forward dynamics")
+    raise why if isinstance(why, StepRefused) else reduced.refusal(why)
 
 
 def reduced_mixed(reduced: ReducedPlant, times: np.ndarray, values: dict[str, np.ndarray],

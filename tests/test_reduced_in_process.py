@@ -14,7 +14,7 @@ from armrobot.errors import ArmrobotError
 from armrobot.models import library
 from armrobot.plant.c_plant import library as c_library
 from armrobot.plant.dynamics import mixed_dynamics
-from armrobot.plant.reduced_plant import StepRefused, reduced_forward, use
+from armrobot.plant.reduced_plant import reduced_forward, use
 from armrobot.plant.replay import initial_state
 from armrobot.plant.system import Plant
 
@@ -96,17 +96,25 @@ def test_a_forward_run_in_c_equals_the_full_closed_chain(name):
 
 def test_a_run_out_of_range_stops_at_the_step_that_leaves_it_naming_the_coordinate_as_the_full_plant():
     """A 1 s run whose elbow leaves its range at 0.206 s was reported as `motor1 = 100.5 deg at t = 0.462 s`:
-    the first sample out of range of the whole run, after the motion had gone on past the linkage's lock."""
+    the first sample out of range of the whole run, after the motion had gone on past the linkage's lock.
+    In C, in Python and on the full plant: the same words, the same coordinate, the same step."""
     reduced, full = _plants("kinarm-exo")
     t = np.linspace(0.0, 1.0, 1001)
     tq = {"motor1": np.zeros_like(t), "motor2": np.full_like(t, 0.8)}
-    with pytest.raises(StepRefused) as ours:
-        armrobot.forward(reduced, t, tq)
-    with pytest.raises(ArmrobotError) as theirs:
-        armrobot.forward(full, t, tq, plant="full")
-    message = str(ours.value)
-    name = message.split("coordinate ")[1].split(" =")[0]
-    assert name in str(theirs.value)  # the same coordinate
-    when = float(message.split(" at t = ")[1].split(" s")[0])
-    assert when == pytest.approx(float(str(theirs.value).split("(t = ")[1].split(" s")[0]), abs=1.5e-3)
-    assert "(towards a dead centre?)" in message and when < 0.9
+    messages = []
+    for plant, choice in ((reduced, None), (full, "full")):
+        with pytest.raises(ArmrobotError) as refused:
+            armrobot.forward(plant, t, tq, plant=choice)
+        messages.append(str(refused.value))
+    from armrobot.plant import channels
+
+    loads = channels.loads_from_channel_torques(reduced.description, tq)
+    q0, v0 = initial_state(reduced)
+    with pytest.raises(ArmrobotError) as python:
+        reduced_forward(reduced.reduced, t, loads, q0, v0, native=False)
+    assert str(python.value) == messages[0]  # C and the Python reference
+    where = [m.split("forward dynamics: ")[1].split(" =")[0] for m in messages]
+    assert where[0] == where[1] == "coordinate 'elbow'", messages
+    samples = [int(m.split(" at sample ")[1].split()[0]) for m in messages]
+    assert abs(samples[0] - samples[1]) <= 1 and samples[0] < 900, messages  # stopped there, not at the end
+    assert "is outside its range" in messages[0]

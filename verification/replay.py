@@ -19,7 +19,7 @@ the file has them) of its first trial.
 
 `--controller`: a kind armrobot builds per trial as a C FMU (``pd``, ``assist-as-needed``;
 gains `kp`, `kd`), a controller ``.fmu`` (run as it is), or ``module:Class`` (built with
-``trial=<file>``). Default gains for the replay: kp = 200 N·m/rad, kd = 5 N·m·s/rad.
+``trial=<file>``). Default gains: the pd controller's (:data:`armrobot.controllers.pd.KP`, ``KD``).
 """
 
 from __future__ import annotations
@@ -32,16 +32,19 @@ import numpy as np
 
 from armrobot.data.conventions import joint_angles
 from armrobot.data.files import read_trial, trial_files
-from armrobot.errors import ArmrobotError, check_out_folder, make_folder
+from armrobot.controllers.pd import KD, KP  # the pd defaults, also the gains of a controller built per trial
+from armrobot.errors import ArmrobotError, check_out_folder, make_folder, written_together
 
 from . import batch
-from .report import pyplot, save_figure, write_summary, write_trials_csv
-from .verification import JOINTS, TrialResult, metrics, stats
+from .report import (check_earlier, mean_sd, pyplot, remove_stale_figures, save_figure, write_summary,
+                     write_trials_csv)
+from .verification import JOINTS, TrialResult, crashed_trial, metrics, stats
 
 KINDS = ("pd", "assist-as-needed")
 REFERENCE_TOLERANCE = 0.5  # deg: a controller FMU's own reference this far from a trial's angles is not that trial's
-KP, KD = 200.0, 5.0  # replay gains: the condition-1 trials tracked to ~0.06° RMSE (see the README)
 METRICS = ("rmse", "pct_rmse", "r", "peak", "rms")  # trials.csv: verify's columns plus peak and rms
+FIGURE_SUFFIX = "_replay.png"  # condition<N>_replay.png: one figure per condition
+FIGURES = tuple(f"condition{c}{FIGURE_SUFFIX}" for c in (0, 1, 2, 3, 4))  # 0: trials that do not say their condition
 
 
 def _controller(spec: str, trial_path: Path, kp: float, kd: float, folder: Path):
@@ -162,6 +165,8 @@ def replay_trial(path: str | Path, plant: str | Path, controller: str, kp: float
     out = TrialResult(str(path), trial.condition or 0)
     out.series = {"time": trial.time, "angle": {j: (np.degrees(rec[j]), np.degrees(sim[j])) for j in JOINTS},
                   "torque": {}, "segment": trial.segment, "target": trial.target,
+                  # the file's own robot parameters, which the plant FMU's robot stands in for (plant_lines)
+                  "own_parameters": bool(trial.metadata.get("robot_parameters")),
                   # a controller .fmu runs as it is: how far its built-in reference is from this trial (deg)
                   "own_reference": reference_mismatch(built_in_reference(controller), trial)
                   if controller.endswith(".fmu") else 0.0,
@@ -246,7 +251,7 @@ def figures(out: Path, results: list[TrialResult]) -> list[Path]:
         for ax in axes.flat:
             ax.grid(alpha=0.3)
         written.append(save_figure(fig, f"Condition {c}: replay of {Path(r.file).name}",
-                                   out / f"condition{c}_replay.png"))
+                                   out / f"condition{c}{FIGURE_SUFFIX}"))
     return written
 
 
@@ -264,33 +269,35 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
     check_out_folder(out)
     with_arm = check_plant(plant)
     check_controller(controller, plant)
-    earlier = [p for p in (out.glob("*") if out.is_dir() else []) if p.name in ("trials.csv", "summary.json", REPORT)
-               or p.name.endswith("_replay.png")]
-    if earlier and not force:
-        raise ArmrobotError(f"{out}: holds results of an earlier replay (e.g. {earlier[0].name}); use --force")
+    check_earlier(out, force, lambda name: name.endswith(FIGURE_SUFFIX) or name == REPORT, "replay")
     files = trial_files(paths, exclude=out)
     if not files:
         raise ArmrobotError(f"no trial files in {', '.join(map(str, paths))}")
     from tqdm import tqdm
 
+    print(plant_lines(plant)[0])
     jobs = [(str(f), str(plant), controller, kp, kd, ordering) for f in files]
     done = batch.run(replay_job, jobs, processes, dask,
-                     lambda xs: tqdm(xs, total=len(jobs), unit="trial", desc="replay", disable=None))
+                     lambda xs: tqdm(xs, total=len(jobs), unit="trial", desc="replay", disable=None), crashed_trial)
     results = [r for r in done if r.error is None]
     failed = [r.error for r in done if r.error is not None]
     batch.require_success(len(results), failed, f"no trial replayed: all {len(failed)} failed; nothing written to {out}")
     make_folder(out, f"--out {out}")
     summary = summarise(results)
-    write_trials_csv(out / "trials.csv", results, METRICS)
-    write_summary(out / "summary.json", summary)
-    written = figures(out, results)
+    with written_together():  # the earlier replay's files are replaced together or not at all
+        write_trials_csv(out / "trials.csv", results, METRICS)
+        write_summary(out / "summary.json", summary)
+        written = figures(out, results)
+    stale = remove_stale_figures(out, written, FIGURES)
     for line in table(summary):
         print(line)
     print(f"{len(results)} trial(s) replayed; wrote {out / 'trials.csv'}, {out / 'summary.json'} and "
-          f"{len(written)} figure(s)")
+          f"{len(written)} figure(s)" + (f"; removed {len(stale)} figure(s) of the earlier replay" if stale else ""))
     if report:
         print(f"wrote {report_of_replay(results, out, plant)} (the replay report: open it in a browser)")
     _warn_own_reference(controller, results)
+    for line in plant_lines(plant, results)[1:]:
+        print(f"armrobot: warning: {line}", file=sys.stderr)
     coupled = [r for r in results if r.condition in (2, 3, 4)]
     if coupled and not with_arm:  # the arm's loads are missing from such a replay
         print(f"armrobot: warning: {len(coupled)} trial(s) of conditions 2-4 (arm coupled, e.g. "
@@ -298,6 +305,25 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
               f"left out (build the plant with `armrobot build-fmu --model ROBOT+arm`)", file=sys.stderr)
     batch.report_errors(failed)
     return 2 if failed else 0
+
+
+def plant_lines(plant: str | Path, results: list[TrialResult] = ()) -> list[str]:
+    """What a replay does with the plant FMU, said before the run (the first line) and after it
+    (the rest, warnings, from the trials' results): every trial runs on the FMU's own robot, with
+    its ``side`` parameter set to the trial's side; the trial files' own robot parameters (which
+    verify uses) are not used."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(plant))
+    built = next((v.start for v in md.modelVariables if v.name == "side"), "right")
+    lines = [f"replay: plant {plant}: {md.modelName} (its own robot), built for the {built} side; each trial runs with "
+             "the FMU's side parameter set to the trial's side"]
+    own = [r for r in results if r.series.get("own_parameters")]
+    if own:
+        lines.append(f"{len(own)} of {len(results)} trial file(s) (e.g. {Path(own[0].file).name}) carry their own robot "
+                     f"parameters, which replay does not use: each ran on the plant FMU's robot ({md.modelName}); "
+                     "`armrobot verify` uses a file's own parameters")
+    return lines
 
 
 def _warn_own_reference(controller: str, results: list[TrialResult]) -> None:
@@ -320,6 +346,5 @@ def table(summary: dict) -> list[str]:
         for c, joints in sorted(summary.get(kind, {}).items()):
             for j, st in joints.items():
                 a, b = st[first], st[second]
-                lines.append(f"{c:>4} {kind:9} {j:16} {a['n']:>3} {a['mean']:>12.4f} ± {a['sd']:<7.4f} "
-                             f"{b['mean']:>9.4f} ± {b['sd']:<6.4f}")
+                lines.append(f"{c:>4} {kind:9} {j:16} {a['n']:>3} {mean_sd(a, 4, 7):>22} {mean_sd(b, 4, 6):>18}")
     return lines

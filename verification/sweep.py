@@ -25,14 +25,14 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from armrobot.errors import ArmrobotError, refuse_overwrite
+from armrobot.errors import ArmrobotError, write_file
 from armrobot.models.arms.anthropometry import Subject
 from armrobot.models.description import ModelDescription, read_json_object
 from armrobot.models.forces import JointFriction
 from armrobot.names import did_you_mean
 
 from . import batch
-from .verification import TrialResult, check_robot, evaluate
+from .verification import TrialResult, check_robot, crashed_trial, evaluate
 
 SUBJECT_FIELDS = {"sex": str, "height": float, "mass": float}
 FRICTION_KINDS = ("viscous", "coulomb")
@@ -88,7 +88,7 @@ class Variant:
 class SweepSpec:
     """A checked sweep file: trial paths, conditions, robot choice and the grid (name -> values)."""
 
-    trials: list[str]
+    trials: list[str] | None  # None: the bundled synthetic set
     conditions: tuple[int, ...]
     model: str
     robot: str
@@ -132,16 +132,21 @@ def read_spec(path: str | Path) -> SweepSpec:
         raise ArmrobotError(f"{where}: grid: expected an object of variable -> list of values")
     for name, values in grid.items():
         _check_name(where, name, values)
-    trials = raw.get("trials", [])
-    if not isinstance(trials, list) or not all(isinstance(t, str) for t in trials):
+    trials = raw.get("trials")  # no field: the bundled synthetic set; an empty list: refused
+    if trials is not None and (not isinstance(trials, list) or not all(isinstance(t, str) for t in trials)):
         raise ArmrobotError(f"{where}: trials: expected a list of file or folder names")
+    if trials == []:
+        raise ArmrobotError(f"{where}: trials: an empty list; name trial files or folders, or leave the field out "
+                            "for the bundled synthetic set")
     conditions = raw.get("conditions", [1, 2, 3, 4])
     if not isinstance(conditions, list) or not conditions or not set(conditions) <= {1, 2, 3, 4}:
         raise ArmrobotError(f"{where}: conditions: expected a list of numbers from 1 to 4")
     model, robot = str(raw.get("model", "kinarm-exo")), str(raw.get("robot", "own"))
     _check_robot_names(where, grid, model, robot)
+    _check_values(where, grid, model, robot)
     base = Path(path).parent  # trial paths are relative to the sweep file
-    return SweepSpec([str(base / t) for t in trials], tuple(conditions), model, robot, grid)
+    return SweepSpec(None if trials is None else [str(base / t) for t in trials], tuple(conditions), model, robot,
+                     grid)
 
 
 def _check_robot_names(where: str, grid: dict, model: str, robot: str) -> None:
@@ -165,6 +170,45 @@ def _check_robot_names(where: str, grid: dict, model: str, robot: str) -> None:
                                 f"(`armrobot params {robots[0]}` lists them){hint}")
 
 
+def _check_values(where: str, grid: dict, model: str, robot: str) -> None:
+    """Refuse, before the first run, a grid value no run could take, naming the variable and the
+    value: negative friction, a subject out of range, a robot parameter outside its allowed range;
+    then every point's bundled robot (`robot`, or `model` for files without parameters) is built,
+    so a combination that breaks its construction (e.g. a dead centre) is refused too. (The files'
+    own parameter sets, ``robot: own``, are checked per trial, with their recorded motion.)"""
+    from armrobot.errors import DescriptionError
+    from armrobot.models import library
+    from armrobot.models.robots import kinarm_exo_4link
+
+    robots = [kinarm_exo_4link.NAME, model] if robot == "own" else [robot]
+    for name, values in grid.items():
+        part, _, rest = name.partition(".")
+        for v in values:
+            if part == "friction" and v < 0:
+                raise ArmrobotError(f"{where}: grid {name!r}: value {v!r} is negative; friction takes energy out "
+                                    "(viscous N·m·s/rad, coulomb N·m, both >= 0)")
+            if part == "subject":
+                try:
+                    Subject(**{rest: v})
+                except DescriptionError as e:
+                    raise ArmrobotError(f"{where}: grid {name!r}: value {v!r}: {str(e).removeprefix('subject: ')}"
+                                        ) from None
+            for r in (r for r in robots if part == "robot" and rest in library.ROBOTS[r].SPECS):
+                spec = library.ROBOTS[r].SPECS[rest]
+                if not spec.low <= v <= spec.high:
+                    raise ArmrobotError(f"{where}: grid {name!r}: value {v:g} {spec.unit} is outside the allowed range "
+                                        f"{spec.range_text()} of {r}'s {rest} ({spec.description})")
+    bundled = model if robot == "own" else robot
+    names = [n for n in grid if n.startswith("robot.") and n[len("robot."):] in library.ROBOTS[bundled].SPECS]
+    for values in itertools.product(*(grid[n] for n in names)):
+        point = Variant(tuple(zip(names, values)))
+        try:
+            library.model(bundled, "right", point.robot_parameters(None))
+        except DescriptionError as e:
+            shown = ", ".join(f"{n}={v}" for n, v in point.values)
+            raise ArmrobotError(f"{where}: grid point ({shown}): {bundled}: {str(e).partition(': ')[2] or e}") from None
+
+
 def evaluate_point(job: tuple) -> TrialResult | None:
     """One job ``(path, model, conditions, robot, point)``: a trial under one grid point (pure)."""
     path, model, conditions, robot, point = job
@@ -176,35 +220,39 @@ def run(spec: SweepSpec, files: list[Path], processes: int = 1, dask: str | None
     """Every (point, trial result) of the sweep, in point-then-file order (errors kept, with their message)."""
     points = spec.points()  # an empty grid gives one point, {}: the nominal model
     jobs = [(str(f), spec.model, spec.conditions, spec.robot, tuple(p.items())) for p in points for f in files]
-    results = batch.run(evaluate_point, jobs, processes, dask, progress)
+    results = batch.run(evaluate_point, jobs, processes, dask, progress, crashed_trial)
     return [(dict(job[4]), r) for job, r in zip(jobs, results) if r is not None]
 
 
 def write_table(path: Path, names: list[str], rows: list[tuple[dict, TrialResult]], force: bool = False) -> int:
     """sweep.csv: one row per point × trial × kind × joint (point index, the grid values, file,
     condition, kind, joint, rmse, pct_rmse, r); returns the number of rows."""
-    refuse_overwrite(path, force)
     index: dict[str, int] = {}
-    count = 0
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["point", *names, "file", "condition", "kind", "joint", "rmse", "pct_rmse", "r"])
-        for point, result in rows:
-            k = index.setdefault(json.dumps(point, sort_keys=True), len(index))
-            for row in result.rows:
-                w.writerow([k, *(point.get(n, "") for n in names), result.file, result.condition, row["kind"],
-                            row["joint"], repr(row["rmse"]), repr(row["pct_rmse"]), repr(row["r"])])
-                count += 1
-    return count
+    table = []
+    for point, result in rows:
+        k = index.setdefault(json.dumps(point, sort_keys=True), len(index))
+        table += [[k, *(point.get(n, "") for n in names), result.file, result.condition, row["kind"], row["joint"],
+                   repr(row["rmse"]), repr(row["pct_rmse"]), repr(row["r"])] for row in result.rows]
+
+    def write(temporary: Path) -> None:
+        with temporary.open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["point", *names, "file", "condition", "kind", "joint", "rmse", "pct_rmse", "r"])
+            w.writerows(table)
+
+    write_file(path, write, force)  # whole or not at all: an earlier sweep.csv stays until the new one is complete
+    return len(table)
 
 
 def summary_lines(names: list[str], rows: list[tuple[dict, TrialResult]]) -> list[str]:
-    """One line per grid point: its values, the trials run, mean RMSE per kind and joint."""
-    by_point: dict[str, tuple[dict, list[TrialResult]]] = {}
+    """One line per grid point and condition (conditions differ in what they run: never pooled):
+    its values, the trials run, mean RMSE per kind and joint."""
+    groups: dict[tuple[str, int], tuple[dict, list[TrialResult]]] = {}
     for point, result in rows:
-        by_point.setdefault(json.dumps(point, sort_keys=True), (point, []))[1].append(result)
+        groups.setdefault((json.dumps(point, sort_keys=True), result.condition), (point, []))[1].append(result)
+    index = {key: k for k, key in enumerate(dict.fromkeys(key for key, _ in groups))}
     lines = []
-    for k, (point, results) in enumerate(by_point.values()):
+    for (key, condition), (point, results) in sorted(groups.items(), key=lambda kv: (index[kv[0][0]], kv[0][1])):
         values = ", ".join(f"{n}={point[n]}" for n in names) or "nominal"
         parts = []
         for kind, unit in (("angle", "deg"), ("torque", "N·m")):
@@ -214,5 +262,6 @@ def summary_lines(names: list[str], rows: list[tuple[dict, TrialResult]]) -> lis
                 means.append(f"{sum(x) / len(x):.4f}" if x else "")
             if any(means):
                 parts.append(f"{'verification' if kind == 'angle' else 'validation'} RMSE {' / '.join(means)} {unit}")
-        lines.append(f"point {k} ({values}): {len(results)} trial(s); " + "; ".join(parts))
+        lines.append(f"point {index[key]} ({values}), condition {condition}: {len(results)} trial(s); "
+                     + "; ".join(parts))
     return lines

@@ -11,6 +11,7 @@ joint torques TSHO = T1 − T2, TELB = T2 in N·m. Metrics per trial and joint: 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,8 +19,9 @@ import numpy as np
 
 from armrobot.data.conventions import joint_angles, joint_torques
 from armrobot.data.files import read_trial
-from armrobot.data.trial import Trial, channel
-from armrobot.errors import ArmrobotError, TrialError
+from armrobot.data.trial import Trial, channel, check_sampling
+from armrobot.errors import ArmrobotError, ArmrobotWarning, TrialError
+from armrobot.plant.motion import DEFAULT_CUTOFF_HZ
 from armrobot.models import library
 from armrobot.models.arms.anthropometry import Subject, segment
 from armrobot.models.robots import kinarm_exo_4link
@@ -59,6 +61,7 @@ class TrialResult:
     series: dict = field(default_factory=dict)
     error: str | None = None
     notes: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)  # accepted, but looks wrong (ArmrobotWarning), without the file
 
 
 def _subject(trial: Trial, params: dict) -> Subject:
@@ -75,6 +78,24 @@ def check_robot(robot: str, field: str = "robot") -> None:
         raise ArmrobotError(f"{field} {robot!r}: expected own or a bundled robot ({', '.join(library.ROBOTS)})")
 
 
+def trial_selection(paths: list | None, exclude: str | Path | None = None, where: str = "verify"
+                    ) -> tuple[list[Path], str]:
+    """The trial files of `paths` (files or folders; :func:`armrobot.data.files.trial_files`) and a
+    note: None (no paths given at all) is the bundled synthetic set, and the note says so; an empty
+    list (a glob that matched nothing) is refused, naming `where`."""
+    from armrobot.data.files import trial_files
+    from armrobot.verification.synthetic import bundled_dir
+
+    if paths is None:
+        files = trial_files([bundled_dir()], exclude=exclude)
+        return files, (f"no trial paths given: the {len(files)} bundled SYNTHETIC trial file(s) in {bundled_dir()} "
+                       "(made by armrobot, not recorded)")
+    if not paths:
+        raise TrialError(f"{where}: no trial paths given, only an empty list (a pattern that matched nothing?); give "
+                         "trial files or folders, or none at all for the bundled synthetic set")
+    return trial_files(paths, exclude=exclude), ""
+
+
 def plants_for(trial: Trial, condition: int, model: str, robot: str = "own", variant=None) -> Plant:
     """The nominal plant a trial is simulated with; with the arm for conditions 2–4. `robot`
     ``own``: the file's own robot (4-link from its robot parameters) or, without them, the
@@ -88,10 +109,13 @@ def plants_for(trial: Trial, condition: int, model: str, robot: str = "own", var
         model = robot
     if params:
         params = v.robot_parameters(params)
-        if condition == 1:
-            desc = library.model(kinarm_exo_4link.NAME, trial.side, params)
-        else:
-            desc = library.coupled(kinarm_exo_4link.NAME, trial.side, params, v.subject(_subject(trial, params)))
+        _, elbow = joint_angles(trial.side_channel("L1Ang"), trial.side_channel("L2Ang"), trial.side)
+        # the file's own robot: its dead centre is checked against the recorded motion, not an assumed range
+        with kinarm_exo_4link.recorded_elbow(np.degrees(elbow.min()), np.degrees(elbow.max())):
+            if condition == 1:
+                desc = library.model(kinarm_exo_4link.NAME, trial.side, params)
+            else:
+                desc = library.coupled(kinarm_exo_4link.NAME, trial.side, params, v.subject(_subject(trial, params)))
     else:
         desc = library.model(model if condition == 1 else model + library.COUPLED, trial.side,
                              v.robot_parameters(None), v.subject(None))
@@ -107,7 +131,13 @@ def evaluate(path: str | Path, model: str = "kinarm-exo", as_condition: int | No
     `plant` ``reduced`` | ``full`` | None (reduced wherever its check passes): what the
     forward steps integrate (:func:`armrobot.plant.reduced_plant.use`)."""
     try:
-        return _evaluate(path, model, as_condition, conditions, side, forward, robot, variant, plant)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ArmrobotWarning)
+            result = _evaluate(path, model, as_condition, conditions, side, forward, robot, variant, plant)
+        if result is not None:
+            result.warnings += [str(w.message).removeprefix(f"{path}: ") for w in caught
+                                if issubclass(w.category, ArmrobotWarning)]
+        return result
     except ArmrobotError as e:  # the engine's messages name the model: say which file too
         return TrialResult(str(path), 0, error=str(e) if str(path) in str(e) else f"{path}: {e}")
     except Exception as e:  # a file we could not foresee must not stop the batch either
@@ -134,8 +164,15 @@ def evaluate_trials(files: list[Path], model: str, as_condition: int | None, con
     else:
         job = evaluate_job
     work = [(str(f), model, as_condition, tuple(conditions), side, robot, plant) for f in files]
-    results = [r for r in batch.run(job, work, jobs, dask, progress) if r is not None]
+    results = [r for r in batch.run(job, work, jobs, dask, progress, crashed_trial) if r is not None]
     return [r for r in results if not r.error], [r for r in results if r.error]
+
+
+def crashed_trial(job: tuple, why: str) -> TrialResult:
+    """The result of a batch job (its first field the trial's path) whose process died running it
+    (:func:`.batch.run`'s `crashed`): failed, naming the file and how the process ended."""
+    return TrialResult(str(job[0]), 0, error=f"{job[0]}: the process evaluating this trial died ({why}); "
+                                             "the other trials were evaluated")
 
 
 def job_options(job: tuple) -> dict:
@@ -155,11 +192,18 @@ def _evaluate(path, model, as_condition, conditions, side, forward=None, robot="
     if condition not in conditions:
         return None
     angles = {k: trial.side_channel(k) for k in ("L1Ang", "L2Ang")}
+    check_sampling(str(path), trial.time, DEFAULT_CUTOFF_HZ)  # the chains differentiate the angles
     plant = plants_for(trial, condition, model, robot, variant)
     use(plant, plant_choice)
     chain = CONDITIONS[condition](plant, trial.time, angles)
     if forward is not None:  # the forward step through FMUs (via_fmu.py)
         chain.simulated = forward(trial, plant, chain)
+    for what, series in (("simulated angle", chain.simulated), ("robot torque", chain.robot_torques)):
+        for name, values in series.items():
+            bad = np.flatnonzero(~np.isfinite(np.asarray(values, dtype=float)))
+            if bad.size:
+                raise TrialError(f"{path}: the chain's {what} {name} is not a finite number at sample {bad[0]} "
+                                 f"(t = {trial.time[bad[0]]:g} s)")
     result = TrialResult(str(path), condition)
     recorded = dict(zip(JOINTS, joint_angles(angles["L1Ang"], angles["L2Ang"], trial.side)))
     simulated = dict(zip(JOINTS, joint_angles(chain.simulated["L1Ang"], chain.simulated["L2Ang"], trial.side)))
