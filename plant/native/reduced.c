@@ -678,6 +678,13 @@ static int output_value(Reduced *k, const Slot *s, double *value)
 
 int reduced_get(Reduced *k, const unsigned *id, size_t n, double *values, unsigned *failed)
 {
+    /* a read with the weld's wrench in it: its pass over the tree (poses, rates, accelerations) gives the
+     * poses the positions need too, so it runs first and the positions' own pass is not needed */
+    for (size_t i = 0; k->has_wrench && k->wrench_state == WRENCH_UNKNOWN && i < n; ++i) {
+        const Slot *s = find_slot(k, id[i]);
+        if (s && s->kind == SLOT_WRENCH)
+            k->wrench_state = compute_wrench(k) ? WRENCH_READY : WRENCH_SINGULAR;
+    }
     for (size_t i = 0; i < n; ++i) {
         const Slot *s = find_slot(k, id[i]);
         if (!s || !output_value(k, s, &values[i])) {

@@ -533,18 +533,17 @@ static int set_one(Unit *u, size_t k, double value)
         say(u, STATUS_ERROR, "parameter %s is fixed after initialisation", name);
         return 0;
     }
-    if (v->type == TYPE_REAL) {
+    if (v->type == TYPE_REAL && !isfinite(value)) { /* the texts only for a refusal: set is on every step's path */
         REPR(value, text);
-        if (!isfinite(value)) {
-            say(u, STATUS_ERROR, "%s = %s is not a finite number", v->name, text);
-            return 0;
-        }
-        if (v->has_range && !(v->low <= value && value <= v->high)) {
-            G(v->low, 0, low);
-            G(v->high, 0, high);
-            say(u, STATUS_ERROR, "parameter %s = %s is outside [%s, %s] %s", v->name, text, low, high, v->unit);
-            return 0;
-        }
+        say(u, STATUS_ERROR, "%s = %s is not a finite number", v->name, text);
+        return 0;
+    }
+    if (v->type == TYPE_REAL && v->has_range && !(v->low <= value && value <= v->high)) {
+        REPR(value, text);
+        G(v->low, 0, low);
+        G(v->high, 0, high);
+        say(u, STATUS_ERROR, "parameter %s = %s is outside [%s, %s] %s", v->name, text, low, high, v->unit);
+        return 0;
     }
     if (v->causality == CAUSALITY_INPUT && u->plant)
         reduced_set_inputs(u->plant, &v->vr, 1, &value);
