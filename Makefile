@@ -60,7 +60,9 @@ smoke-wheel: test-venv
 clean:
 	rm -rf $(VENV) build *.egg-info
 
-# Speed figures of the plant (in process, FMU, verify, OpenSim beside): not part of make test.
+# Speed figures of the plant (in process, FMU, verify, OpenSim beside; the standalone FMU in
+# the C importer with no Python): not part of make test.
 bench: test-venv
 	$(BIN)/python benchmarks/suite.py
 	$(BIN)/python benchmarks/cosim_speed.py
+	$(BIN)/python benchmarks/standalone_fmu.py

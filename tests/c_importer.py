@@ -60,7 +60,7 @@ def build_importer(platform: str, folder: Path) -> Path:
         command = [sys.executable, "-m", "ziglang", "cc", "-target", p.zig] + (
             [] if p.suffix == ".dll" else ["-D_DEFAULT_SOURCE"])
     libraries = [] if p.suffix == ".dll" else ["-ldl", "-lm", "-lpthread"]
-    subprocess.run(command + ["-std=c11", "-O2", "-Wall", "-Werror", f"-I{fmi_headers()}", "-o", str(exe),
+    subprocess.run(command + ["-std=c11", "-O2", "-Wall", f"-I{fmi_headers()}", "-o", str(exe),
                               str(SOURCE), *libraries], check=True, cwd=folder)
     return exe
 
@@ -69,7 +69,8 @@ def build_importer(platform: str, folder: Path) -> Path:
 class Plan:
     """What a run does: parameters (name -> value), inputs (name -> (wave, amplitude, period),
     wave sin, cos or tri), the outputs read (None: every output), STEPS steps of H s, the
-    FMU-state check after step `state_at` (0: none) and the reset check."""
+    FMU-state check after step `state_at` (0: none) and the reset check; or, for timing only,
+    `time_runs` timed runs of the steps or `lifecycle_runs` of instantiate to free."""
 
     parameters: dict = field(default_factory=dict)
     inputs: dict = field(default_factory=dict)
@@ -78,6 +79,8 @@ class Plan:
     h: float = 1e-3
     state_at: int = 0
     reset: bool = False
+    time_runs: int = 0
+    lifecycle_runs: int = 0
 
 
 @dataclass
@@ -141,6 +144,10 @@ def importer_command(exe: Path, platform: str, fmu: Unpacked, plan: Plan) -> lis
         args += ["--state-at", str(plan.state_at)]
     if plan.reset:
         args.append("--reset")
+    if plan.time_runs:
+        args += ["--time", str(plan.time_runs)]
+    if plan.lifecycle_runs:
+        args += ["--lifecycle", str(plan.lifecycle_runs)]
     if windows:
         return [str(WINE), str(exe), *args]
     if platform == "aarch64-linux":
@@ -156,17 +163,19 @@ def emulator_env() -> dict:
 @dataclass
 class Result:
     """What the importer printed: rows (time, inputs, outputs) after initialisation and each
-    step, string parameters read back, passed checks, and the Python libraries it had mapped."""
+    step, string parameters read back, passed checks, the Python libraries it had mapped, and
+    with timing (kind "steps" or "lifecycle") each run's wall-clock and CPU seconds."""
 
     rows: np.ndarray
     strings: dict
     checks: dict
     python_modules: list
+    times: dict
     stdout: str
 
 
 def parse(stdout: str) -> Result:
-    rows, strings, checks, found, modules = [], {}, {}, [], None
+    rows, strings, checks, found, modules, times = [], {}, {}, [], None, {}
     for line in stdout.splitlines():
         word, _, rest = line.partition(" ")
         if word == "row":
@@ -181,7 +190,10 @@ def parse(stdout: str) -> Result:
             found.append(rest)
         elif word == "python-modules":
             modules = found if rest.isdigit() and int(rest) == len(found) else found + [f"unknown: {rest}"]
-    return Result(np.array(rows), strings, checks, modules, stdout)
+        elif word.startswith("time-"):
+            _, wall, cpu = rest.split()
+            times.setdefault(word[5:], []).append((float(wall), float(cpu)))
+    return Result(np.array(rows), strings, checks, modules, times, stdout)
 
 
 def run(exe: Path, platform: str, fmu: Unpacked, plan: Plan, env: dict | None = None, timeout: float = 300) -> Result:

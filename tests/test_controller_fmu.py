@@ -24,7 +24,8 @@ from armrobot.controllers.torques import Passive, Share, TorqueReplay
 from armrobot.cosim.master import simulate
 from armrobot.cosim.system import FMU, PYTHON, ComponentSpec, Connection, System
 from armrobot.errors import ArmrobotError
-from armrobot.fmu.controllers import build_controller_fmu, fmi_headers
+from armrobot.fmu.archive import fmi_headers
+from armrobot.fmu.controllers import build_controller_fmu
 
 STOP, H = 0.4, 0.001
 
@@ -220,25 +221,18 @@ def test_a_saved_and_serialised_state_brings_the_adaptive_weights_back(built, fm
 
 
 def test_a_controller_fmu_runs_in_an_importer_without_python(built, tmp_path):
-    """tests/native/fmi2_importer.c (a C importer, no Python in its process) drives the pd FMU:
-    it sets the motor angles (its 'tau' inputs) and reads the torques (its 'phi' outputs)."""
-    exe = tmp_path / "fmi2_importer"
-    subprocess.run(["cc", "-std=c11", "-D_DEFAULT_SOURCE", "-O1", "-o", str(exe),
-                    str(Path(__file__).parent / "native" / "fmi2_importer.c"), "-ldl", "-lm", "-lpthread"], check=True)
+    """tests/native/fmu_importer.c (a C importer, no Python in its process, an empty
+    environment) drives the pd FMU: it sets the motor angles and reads the torques."""
+    from . import c_importer as C
+
     twin, path = built["pd", 2]
-    md = read_model_description(str(path))
-    folder = Path(extract(str(path)))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    binary = folder / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
-    steps, h = 200, 0.001
-    done = subprocess.run([str(exe), str(binary), (folder / "resources").as_uri(), md.guid, str(steps), str(h),
-                           str(vr["robot.motor1.phi"]), str(vr["robot.motor2.phi"]),
-                           str(vr["robot.motor1.tau"]), str(vr["robot.motor2.tau"])],
-                          capture_output=True, text=True, timeout=60, env={"PATH": "/usr/bin:/bin"})
-    assert done.returncode == 0, done.stderr
-    rows = np.loadtxt(done.stdout.splitlines())
-    for k, row in enumerate(rows):  # after step k: the law at t_k+1 on the angles set for that step
-        t = k * h
-        expected = twin.step((k + 1) * h, {"robot.motor1.phi": 0.3 * math.sin(2 * math.pi * t), "robot.motor1.w": 0.0,
-                                           "robot.motor2.phi": 0.1 * math.cos(2 * math.pi * t), "robot.motor2.w": 0.0})
-        assert row == pytest.approx([expected["robot.motor1.tau"], expected["robot.motor2.tau"]], abs=1e-12)
+    fmu = C.Unpacked(path, tmp_path / "pd")
+    plan = C.Plan(inputs={"robot.motor1.phi": ("sin", 0.3, 1.0), "robot.motor2.phi": ("cos", 0.1, 1.0)},
+                  outputs=["robot.motor1.tau", "robot.motor2.tau"], steps=200, h=0.001)
+    done = C.run(C.build_importer("x86_64-linux", tmp_path), "x86_64-linux", fmu, plan, env={})
+    assert done.python_modules == []
+    for k, (t, phi1, phi2, tau1, tau2) in enumerate(done.rows[1:]):  # after step k: the law at t_k+1
+        assert t == (k + 1) * plan.h and phi1 == 0.3 * math.sin(2 * math.pi * (k * plan.h))
+        expected = twin.step(t, {"robot.motor1.phi": phi1, "robot.motor1.w": 0.0, "robot.motor2.phi": phi2,
+                                 "robot.motor2.w": 0.0})
+        assert [tau1, tau2] == pytest.approx([expected["robot.motor1.tau"], expected["robot.motor2.tau"]], abs=1e-12)

@@ -156,6 +156,21 @@ def test_the_python_check_sees_libpython_in_a_python_hosted_fmu(work, importer):
     assert any(Path(m).name.startswith("libpython") for m in got.python_modules), got.python_modules
 
 
+def test_the_importers_older_form_prints_what_fmi2_importer_c_printed(fmu_of, importer, work):
+    """tests/native/fmi2_importer.c (the FMI 2.0 importer the Python-hosted FMU's tests compile)
+    and fmu_importer.c's form for those tests, on the same FMU: the same text."""
+    old = work / "fmi2_importer"
+    subprocess.run(["cc", "-std=c11", "-D_DEFAULT_SOURCE", "-O1", "-o", str(old),
+                    str(Path(__file__).parent / "native" / "fmi2_importer.c"), "-ldl", "-lm", "-lpthread"], check=True)
+    fmu = fmu_of("kinarm-exo-4link", "none", 2)
+    vr = [str(fmu.variables[n].valueReference) for n in ("robot.motor1.tau", "robot.motor2.tau", "robot.motor1.phi",
+                                                         "robot.motor2.phi")]
+    args = [str(fmu.binary()), (fmu.folder / "resources").as_uri(), fmu.token, "100", "0.001", *vr]
+    printed = [subprocess.run([str(exe), *args], capture_output=True, text=True, env={}, check=True).stdout
+               for exe in (old, importer(P.HOST))]
+    assert printed[0] == printed[1] and len(printed[0].splitlines()) == 100
+
+
 def _emulated(platform: str, fmu_of, importer, linux_runs, model: str, arm: str, fmi: int) -> None:
     why = C.debian_packages(platform)
     if why:

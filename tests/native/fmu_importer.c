@@ -32,7 +32,8 @@
  *   check state|reset OK N   each check passed over N rows
  *   python-module PATH  each Python library mapped into this process (Linux: /proc/self/maps;
  *                       Windows: its module list), then python-modules N (0: none)
- *   time-steps R SECONDS, time-lifecycle R SECONDS   with --time / --lifecycle
+ *   time-steps R WALL CPU, time-lifecycle R WALL CPU   with --time / --lifecycle: seconds of
+ *                       wall-clock and of the process's CPU time
  * and exits 1 on any FMI status other than OK (the call named on stderr) or a failed check.
  *
  * The older, FMI 2.0 only forms (tests written for the Python-hosted FMU):
@@ -82,6 +83,16 @@ static double now(void)
     return (double)t.QuadPart / (double)frequency.QuadPart;
 }
 
+/* the process's CPU time (user and kernel), s */
+static double cpu_now(void)
+{
+    FILETIME created, ended, kernel, user;
+    GetProcessTimes(GetCurrentProcess(), &created, &ended, &kernel, &user);
+    double k = (double)(((unsigned long long)kernel.dwHighDateTime << 32) | kernel.dwLowDateTime);
+    double u = (double)(((unsigned long long)user.dwHighDateTime << 32) | user.dwLowDateTime);
+    return 1e-7 * (k + u);
+}
+
 /* the process's modules whose file name starts with "python" (python3.dll, python311.dll) */
 static void print_python_modules(void)
 {
@@ -113,12 +124,16 @@ static void *library_symbol(Library lib, const char *name) { return dlsym(lib, n
 static void library_close(Library lib) { dlclose(lib); }
 static const char *library_error(void) { return dlerror(); }
 
-static double now(void)
+static double clock_seconds(clockid_t clock)
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(clock, &t);
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
+
+static double now(void) { return clock_seconds(CLOCK_MONOTONIC); }
+/* the process's CPU time, s: what a machine shared with other work distorts least */
+static double cpu_now(void) { return clock_seconds(CLOCK_PROCESS_CPUTIME_ID); }
 
 /* the mapped files that are a Python: libpython*, or modules of a Python's library folders
  * (each file once: /proc/self/maps lists a file's mappings one after another) */
@@ -594,14 +609,14 @@ static int time_steps(const Run *run)
         input_values(run, k, u + (size_t)k * (size_t)run->n_inputs);
     for (int r = 0; r < run->time_runs; ++r) {
         start(&fmu, run, "timed", rows);
-        double t0 = now();
+        double t0 = now(), c0 = cpu_now();
         for (int k = 0; k < run->steps; ++k) {
             set_reals(&fmu, in_vr, (size_t)run->n_inputs, u + (size_t)k * (size_t)run->n_inputs);
             do_step(&fmu, k * run->h, run->h);
             get_reals(&fmu, run->outputs, (size_t)run->n_outputs, rows + (size_t)(k + 1) * w + 1 + run->n_inputs);
         }
-        double t1 = now();
-        printf("time-steps %d %.9g\n", r, t1 - t0);
+        double t1 = now(), c1 = cpu_now();
+        printf("time-steps %d %.9g %.9g\n", r, t1 - t0, c1 - c0);
         terminate(&fmu);
         free_instance(&fmu);
     }
@@ -618,12 +633,12 @@ static int time_lifecycle(const Run *run)
     fmu_load(&fmu, run->fmi, run->binary);
     double *rows = new_rows(run);
     for (int r = 0; r < run->lifecycle_runs; ++r) {
-        double t0 = now();
+        double t0 = now(), c0 = cpu_now();
         start(&fmu, run, "lifecycle", rows);
         terminate(&fmu);
         free_instance(&fmu);
-        double t1 = now();
-        printf("time-lifecycle %d %.9g\n", r, t1 - t0);
+        double t1 = now(), c1 = cpu_now();
+        printf("time-lifecycle %d %.9g %.9g\n", r, t1 - t0, c1 - c0);
     }
     print_python_modules();
     free(rows);
