@@ -27,6 +27,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests.c_importer drives the importer
 
 from armrobot.fmu import platforms as P  # noqa: E402
+from benchmarks.suite import _cpu  # noqa: E402  (the machine line of make bench)
 from armrobot.fmu.builder import build_fmu  # noqa: E402
 from tests import c_importer as C  # noqa: E402
 
@@ -38,14 +39,6 @@ MODELS = {"kinarm-exo-4link": "none", "kinarm-exo": "none", "kinarm-exo-4link+ar
 TARGET_RTF = {"none": 2000.0, "passive": 1000.0}
 TARGET_LIFECYCLE_MS = 5.0
 TARGET_ARCHIVE_MB = 3.0
-
-
-def _cpu() -> str:
-    try:
-        return next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                    if line.startswith("model name"))
-    except (OSError, StopIteration):
-        return platform.processor() or platform.machine()
 
 
 def _plan(fmu: C.Unpacked, **timing) -> C.Plan:

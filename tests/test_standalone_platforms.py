@@ -169,6 +169,10 @@ def test_the_importers_older_form_prints_what_fmi2_importer_c_printed(fmu_of, im
     printed = [subprocess.run([str(exe), *args], capture_output=True, text=True, env={}, check=True).stdout
                for exe in (old, importer(P.HOST))]
     assert printed[0] == printed[1] and len(printed[0].splitlines()) == 100
+    twin = C.Unpacked(fmu.path, work / "second_copy")  # --parallel: two copies instantiated at once
+    copies = [str(x) for f in (fmu, twin) for x in (f.binary(), (f.folder / "resources").as_uri())]
+    for exe in (old, importer(P.HOST)):
+        assert subprocess.run([str(exe), "--parallel", *copies, fmu.token], env={}).returncode == 0
 
 
 def _emulated(platform: str, fmu_of, importer, linux_runs, model: str, arm: str, fmi: int) -> None:
