@@ -4,12 +4,12 @@ writing keeps the user's file and leaves no temporary; a success has the user's 
 from __future__ import annotations
 
 import os
+import zipfile
 
 import pytest
 
 from armrobot.controllers.torques import Passive
 from armrobot.errors import atomic_write
-from armrobot.fmu import controllers
 from armrobot.fmu.controllers import build_controller_fmu
 
 USERS = b"the user's own file"
@@ -45,14 +45,17 @@ def test_a_controller_fmu_that_fails_half_written_keeps_the_users_fmu(tmp_path, 
     out = tmp_path / "passive.fmu"
     out.write_bytes(USERS)
     sizes = []
+    writestr = zipfile.ZipFile.writestr
 
-    def failing(identifier, sources):  # the last member of an FMI 3 controller FMU: the binary is written
-        sizes.extend(p.stat().st_size for p in tmp_path.glob(".passive.fmu.*"))
-        raise OSError("disk full")
+    def failing(self, name, data, *args, **kwargs):  # the archive's sources come after its binary
+        if str(getattr(name, "filename", name)).startswith("sources/"):
+            sizes.extend(p.stat().st_size for p in tmp_path.glob(".passive.fmu.*"))
+            raise OSError("disk full")
+        return writestr(self, name, data, *args, **kwargs)
 
-    monkeypatch.setattr(controllers, "build_description", failing)
+    monkeypatch.setattr(zipfile.ZipFile, "writestr", failing)
     with pytest.raises(OSError, match="disk full"):
-        build_controller_fmu(Passive(), out, fmi=3, force=True)
+        build_controller_fmu(Passive(), out, fmi=3, force=True, platforms="host")
     assert len(sizes) == 1 and sizes[0] > 1000  # a temporary beside the FMU, half written
     assert out.read_bytes() == USERS
     assert sorted(p.name for p in tmp_path.iterdir()) == ["passive.fmu"]

@@ -20,7 +20,8 @@ from armrobot.cosim.ssp import open_ssp, write_ssp
 from armrobot.cosim.system import FMU, PYTHON, ComponentSpec, Connection, CosimError, System
 from armrobot.cosim.wiring import system_of
 from armrobot.fmu.builder import build_fmu
-from armrobot.fmu.controllers import build_controller_fmu, fmi_headers
+from armrobot.fmu.archive import fmi_headers
+from armrobot.fmu.controllers import build_controller_fmu
 
 MOTORS = ("motor1", "motor2")
 REFERENCE = minimum_jerk_reference((0.0, math.pi / 2), (0.3, 1.2), duration=0.3)

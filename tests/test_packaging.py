@@ -50,7 +50,9 @@ def test_data_and_native_sources_ship_by_suffix():
     rules = _setup_module()
     data = rules.package_data(rules.package_folders())
     assert sum(f.startswith("bundled/") and f.endswith(".c3d") for f in data["armrobot.data"]) == 96
-    assert {"native/bridge.c", "native/bridge.h", "native/fmi2.c", "native/fmi3.c"} <= set(data["armrobot.fmu"])
+    assert {"native/python/bridge.c", "native/plant/unit.c", "native/plant/model.h", "native/fmi2.c",
+            "native/fmi3.c", "native/unit.h"} <= set(data["armrobot.fmu"])
+    assert {"native/reduced.c", "native/reduced.h"} <= set(data["armrobot.plant"])  # the standalone FMU's plant
     assert "schema.json" in data["armrobot.models"]
     assert "kinarm_exo_params.json" in data["armrobot.models.robots"]
 
