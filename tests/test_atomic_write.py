@@ -4,6 +4,7 @@ writing keeps the user's file and leaves no temporary; a success has the user's 
 from __future__ import annotations
 
 import os
+import zipfile
 
 import pytest
 
