@@ -81,7 +81,7 @@ static void print_row(FILE *out, const double *values, int n)
 }
 
 /* 1 if a libpython is mapped into this process */
-static int python_mapped(void)
+static inline int python_mapped(void)
 {
     FILE *maps = fopen("/proc/self/maps", "r");
     char line[4096];
