@@ -40,9 +40,10 @@ def communication_points(h: float, steps: int, clock: str = "multiples"):
             raise ValueError(f"clock {clock!r} is not one of {CLOCKS}")
 
 
-def run(fmu: str, experiment: dict, while_loaded=None) -> list[list[float]]:
-    """The rows of outputs of `experiment`; `while_loaded()` is called after the last step, the FMU
-    still loaded."""
+def initialised(fmu: str, name: str, parameters: dict | None = None, folder: str | None = None):
+    """(slave, value references by name, FMI 3?) of `fmu`, unpacked in `folder` (None: unpacked here
+    into a new temporary folder), instantiated and initialised at t = 0 with `parameters` (name ->
+    number or boolean) set in Initialization Mode."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
     from fmpy.fmi3 import FMU3Slave
@@ -50,37 +51,54 @@ def run(fmu: str, experiment: dict, while_loaded=None) -> list[list[float]]:
     md = read_model_description(fmu)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     fmi3 = md.fmiVersion.startswith("3")
-    folder = extract(fmu, unzipdir=tempfile.mkdtemp())
+    folder = folder or extract(fmu)
     slave = (FMU3Slave if fmi3 else FMU2Slave)(guid=md.guid, unzipDirectory=folder,
-                                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName="plant")
-    set_real = slave.setFloat64 if fmi3 else slave.setReal
-    get_real = slave.getFloat64 if fmi3 else slave.getReal
+                                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    slave.instantiate()
     try:
-        slave.instantiate()
         if fmi3:
             slave.enterInitializationMode(startTime=0.0)
         else:
             slave.setupExperiment(startTime=0.0)
             slave.enterInitializationMode()
-        for name, value in experiment["parameters"].items():
+        for key, value in (parameters or {}).items():
             if isinstance(value, bool):
-                slave.setBoolean([vr[name]], [value])
+                slave.setBoolean([vr[key]], [value])
             else:
-                set_real([vr[name]], [value])
+                (slave.setFloat64 if fmi3 else slave.setReal)([vr[key]], [value])
         slave.exitInitializationMode()
-        inputs = [vr[n] for n in experiment["inputs"]]
-        outputs = [vr[n] for n in experiment["outputs"]]
-        rows = []
-        points = communication_points(experiment["step"], len(experiment["table"]), experiment.get("clock", "multiples"))
-        for row, (t, h) in zip(experiment["table"], points):
-            set_real(inputs, [float.fromhex(x) for x in row])
-            slave.doStep(t, h)
-            rows.append(list(get_real(outputs)))
-        if while_loaded:
-            while_loaded()
-        slave.terminate()
-    finally:
+    except Exception:
         slave.freeInstance()
+        raise
+    return slave, vr, fmi3
+
+
+def run(fmu: str, experiment: dict, while_loaded=None) -> list[list[float]]:
+    """The rows of outputs of `experiment`; `while_loaded()` is called after the last step, the FMU
+    still loaded."""
+    from fmpy import extract
+
+    folder = extract(fmu, unzipdir=tempfile.mkdtemp())
+    try:
+        slave, vr, fmi3 = initialised(fmu, "plant", experiment["parameters"], folder)
+        set_real = slave.setFloat64 if fmi3 else slave.setReal
+        get_real = slave.getFloat64 if fmi3 else slave.getReal
+        try:
+            inputs = [vr[n] for n in experiment["inputs"]]
+            outputs = [vr[n] for n in experiment["outputs"]]
+            rows = []
+            points = communication_points(experiment["step"], len(experiment["table"]),
+                                          experiment.get("clock", "multiples"))
+            for row, (t, h) in zip(experiment["table"], points):
+                set_real(inputs, [float.fromhex(x) for x in row])
+                slave.doStep(t, h)
+                rows.append(list(get_real(outputs)))
+            if while_loaded:
+                while_loaded()
+            slave.terminate()
+        finally:
+            slave.freeInstance()
+    finally:
         shutil.rmtree(folder, ignore_errors=True)
     return rows
 

@@ -29,6 +29,7 @@ from pathlib import Path
 import pytest
 
 from . import standalone_fmus as S
+from .fmpy_run import initialised
 from .plant_model_file import CAUSALITY, ModelFile
 
 SEED = int(os.environ.get("ARMROBOT_FUZZ_SEED", "20261221"))
@@ -143,30 +144,23 @@ def refused_set_state_moves_time(fmi: int) -> bool:
     state altered to need a rebuild) leaves the FMU at another time: the next doStep from the
     FMU's time before the call is refused."""
     from fmpy.fmi1 import FMICallException as Refused
-    from fmpy.fmi2 import FMU2Slave
-    from fmpy.fmi3 import FMU3Slave
 
     built = S.standalone("kinarm-exo-4link+arm", fmi)
-    slave = (FMU3Slave if fmi == 3 else FMU2Slave)(guid=built.token, unzipDirectory=str(built.folder),
-                                                   modelIdentifier=built.identifier, instanceName="restore")
+    slave, _, _ = initialised(str(built.path), "restore", folder=str(built.folder))
     get, set_, serialize, deserialize = ((slave.getFMUState, slave.setFMUState, slave.serializeFMUState,
                                           slave.deserializeFMUState) if fmi == 3 else
                                          (slave.getFMUstate, slave.setFMUstate, slave.serializeFMUstate,
                                           slave.deSerializeFMUstate))
-    slave.instantiate()
     try:
-        if fmi == 2:
-            slave.setupExperiment(startTime=0.0)
-            slave.enterInitializationMode()
-        else:
-            slave.enterInitializationMode(startTime=0.0)
-        slave.exitInitializationMode()
         for k in range(5):
             slave.doStep(k * S.H, S.H)
         blob = bytearray(serialize(get()))
         for k in range(5, 10):
             slave.doStep(k * S.H, S.H)
-        values = 24 + 80  # the FMU state header, the unit's head (fmu/native/plant/unit.c StateHead)
+        # the FMU state's header, the unit's head (fmu/native/plant/unit.c StateHead), then one float64
+        # per variable in value-reference order, 1, 2, ...
+        assert sorted(v.vr for v in built.variables if v.vr) == list(range(1, len(built.variables) + (fmi == 2)))
+        values = 24 + 80
         struct.pack_into("<d", blob, values + 8 * (built.vr("solver.step_size") - 1), 0.002)  # a rebuild
         struct.pack_into("<d", blob, values + 8 * (built.vr("robot.elbow.phi_start") - 1), 2.7)  # out of range
         altered = deserialize(bytes(blob))
@@ -326,25 +320,16 @@ def foreign_states(tmp_path_factory):
 
 
 def reference_state(fmu: Path, fmi: int, out: Path) -> Path:
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-    from fmpy.fmi3 import FMU3Slave
+    """A Reference FMU's state after one step, serialized by it."""
+    from fmpy import extract
 
-    md = read_model_description(str(fmu))
-    slave = (FMU3Slave if fmi == 3 else FMU2Slave)(guid=md.guid, unzipDirectory=extract(str(fmu)),
-                                                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName="ball")
-    slave.instantiate()
-    if fmi == 2:
-        slave.setupExperiment(startTime=0.0)
-        slave.enterInitializationMode()
-    else:
-        slave.enterInitializationMode(startTime=0.0)
-    slave.exitInitializationMode()
-    slave.doStep(0.0, 0.01)
-    out.write_bytes(bytes(slave.serializeFMUState(slave.getFMUState()) if fmi == 3 else
-                          slave.serializeFMUstate(slave.getFMUstate())))
-    slave.terminate()
-    slave.freeInstance()
+    with tempfile.TemporaryDirectory() as folder:
+        slave, _, _ = initialised(str(fmu), "ball", folder=extract(str(fmu), unzipdir=folder))
+        slave.doStep(0.0, 0.01)
+        out.write_bytes(bytes(slave.serializeFMUState(slave.getFMUState()) if fmi == 3 else
+                              slave.serializeFMUstate(slave.getFMUstate())))
+        slave.terminate()
+        slave.freeInstance()
     return out
 
 
