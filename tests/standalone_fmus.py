@@ -29,6 +29,7 @@ if not SHARED_TOOLS.is_dir():
 OMSIMULATOR = SHARED_TOOLS / "omsimulator"
 # the four bundled models: each robot alone and with the passive arm (the model's default)
 MODELS = ("kinarm-exo-4link", "kinarm-exo-4link+arm", "kinarm-exo", "kinarm-exo+arm")
+ACTIVE = "kinarm-exo-4link+arm:active"  # the arm driven by its own torque inputs as well
 H, STEPS = 1e-3, 400
 # a start rate and friction on, so that the robot alone moves and every force term works
 PARAMETERS = {"robot.shoulder.w_start": 0.4, "robot.friction.enabled": True}
@@ -82,11 +83,13 @@ def _number(text) -> float | None:
 
 @functools.lru_cache(maxsize=None)
 def standalone(model: str, fmi: int) -> Built:
-    """The standalone FMU of bundled `model` (FMI `fmi`), built once per session."""
+    """The standalone FMU of bundled `model` (FMI `fmi`), built once per session; ``MODEL:active``
+    is the model with the arm driven by its torque inputs (--arm active)."""
     from fmpy import read_model_description
 
-    name = f"{model.replace('+', '_')}-fmi{fmi}"
-    path = build_fmu(model, _session / f"{name}.fmu", fmi=fmi, platforms="host")
+    name = f"{model.replace('+', '_').replace(':', '_')}-fmi{fmi}"
+    robot, _, arm = model.partition(":")
+    path = build_fmu(robot, _session / f"{name}.fmu", fmi=fmi, platforms="host", arm=arm or None)
     folder = _session / name
     with zipfile.ZipFile(path) as z:
         z.extractall(folder)

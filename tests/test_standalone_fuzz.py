@@ -43,6 +43,7 @@ SANITIZER_ENVIRONMENT = {"ASAN_OPTIONS": "detect_leaks=1:quarantine_size_mb=32:a
 REPORTS = ("ERROR: AddressSanitizer", "ERROR: LeakSanitizer", "runtime error:", "FUZZ PROBLEM")
 FUZZED = [("kinarm-exo-4link+arm", 2), ("kinarm-exo-4link+arm", 3), ("kinarm-exo-4link", 2), ("kinarm-exo-4link", 3)]
 ids = [f"{m}-fmi{fmi}" for m, fmi in FUZZED]
+CALLED = FUZZED + [(S.ACTIVE, 2), (S.ACTIVE, 3)]  # the arm's torque inputs too
 
 
 def iterations(n: int) -> int:
@@ -290,7 +291,7 @@ def test_an_intact_model_file_runs_clean_in_the_model_mode():
 # -- the fuzz runs -----------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("model,fmi", FUZZED, ids=ids)
+@pytest.mark.parametrize("model,fmi", CALLED, ids=[f"{m}-fmi{fmi}" for m, fmi in CALLED])
 def test_random_call_sequences_of_every_fmi_function_give_errors_never_a_crash(model, fmi):
     done = fuzz(model, fmi, "calls", iterations(400), avoid=avoided())
     text = assert_clean(done, "calls")

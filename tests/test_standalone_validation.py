@@ -1,4 +1,5 @@
-"""Validators nobody here wrote pass the standalone FMUs of every bundled model, FMI 2.0 and 3.0:
+"""Validators nobody here wrote pass the standalone FMUs of every bundled model (and the arm
+driven by its own inputs, --arm active), FMI 2.0 and 3.0:
 fmpy's validation (fmpy.validation.validate_fmu, and simulate_fmu with validate=True), the
 FMU Manipulation Toolbox's check (fmutool -check), and the FMI XML schemas fmpy ships
 (modelDescription.xml against fmi2ModelDescription.xsd / fmi3ModelDescription.xsd, FMI 3.0's
@@ -16,7 +17,7 @@ from lxml import etree
 
 from . import standalone_fmus as S
 
-CASES = [(m, fmi) for m in S.MODELS for fmi in (2, 3)]
+CASES = [(m, fmi) for m in (*S.MODELS, S.ACTIVE) for fmi in (2, 3)]
 ids = [f"{m}-fmi{fmi}" for m, fmi in CASES]
 
 
@@ -59,7 +60,7 @@ def test_the_model_description_conforms_to_the_fmi_schema(model, fmi):
     assert_valid(schema(fmi, f"fmi{fmi}ModelDescription.xsd"), etree.parse(str(built.folder / "modelDescription.xml")))
 
 
-@pytest.mark.parametrize("model", S.MODELS)
+@pytest.mark.parametrize("model", (*S.MODELS, S.ACTIVE))
 def test_the_fmi3_build_description_conforms_to_its_schema_and_lists_the_sources(model):
     """fmi3BuildDescription.xsd (shipped with fmpy); its files are sources/'s C files, all of them,
     for the model identifier of the model description."""
@@ -72,7 +73,7 @@ def test_the_fmi3_build_description_conforms_to_its_schema_and_lists_the_sources
     assert listed == {p.name for p in (built.folder / "sources").glob("*.c")}
 
 
-@pytest.mark.parametrize("model", S.MODELS)
+@pytest.mark.parametrize("model", (*S.MODELS, S.ACTIVE))
 def test_the_fmi2_model_description_lists_every_source_file(model):
     built = S.standalone(model, 2)
     root = etree.parse(str(built.folder / "modelDescription.xml")).getroot()
