@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import importlib.metadata
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -220,12 +219,11 @@ def test_fmpy_in_a_fresh_venv_with_fmpy_alone_runs_the_fmu_as_the_test_venv_does
     assert S.largest_difference(out["rows"], S.reference(model, fmi)) == 0.0
 
 
-def test_the_fmu_binary_needs_no_library_beyond_libc_and_libm():
-    """The ELF's own needs (readelf -d): no libpython, nothing of the build machine."""
+def test_the_fmu_binary_needs_only_the_c_library():
+    """The ELF's own needs (readelf -d): libc, libm, libdl; no libpython, no path of the build machine."""
     for fmi in (2, 3):
         built = S.standalone("kinarm-exo-4link+arm", fmi)
         done = S.run(["readelf", "-d", built.binary])
         needed = {line.split("[")[1].rstrip("]") for line in done.stdout.splitlines() if "(NEEDED)" in line}
         assert needed <= {"libm.so.6", "libc.so.6", "libdl.so.2"}, needed
-        assert "RPATH" not in done.stdout and "RUNPATH" not in done.stdout
-    assert os.path.getsize(built.binary) > 0
+        assert needed and "RPATH" not in done.stdout and "RUNPATH" not in done.stdout
