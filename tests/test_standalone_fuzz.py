@@ -237,30 +237,25 @@ FINDING_5 = ("fmu/native/plant/unit.c:254-256 build_plant (and refuse_step, line
              "s->n_ranges")
 
 
-@pytest.mark.xfail(strict=True, reason=FINDING_1)
 @pytest.mark.parametrize("fmi", (2, 3))
 def test_every_getter_and_setter_takes_no_values_with_null_arrays(fmi):
     assert empty_arrays_report(fmi) == ""
 
 
-@pytest.mark.xfail(strict=True, reason=FINDING_2)
 @pytest.mark.parametrize("fmi", (2, 3))
 def test_a_refused_set_fmu_state_leaves_the_fmu_at_its_time(fmi):
     assert not refused_set_state_moves_time(fmi)
 
 
-@pytest.mark.xfail(strict=True, reason=FINDING_3)
 def test_a_model_file_whose_forces_count_is_no_count_is_refused_without_undefined_behaviour():
     assert run_damaged("kinarm-exo-4link+arm", 3, forces_count_is_huge) == ""
 
 
-@pytest.mark.xfail(strict=True, reason=FINDING_4)
 @pytest.mark.parametrize("fmi", (2, 3))
 def test_a_model_file_declaring_an_output_an_input_is_refused_without_reading_out_of_bounds(fmi):
     assert run_damaged("kinarm-exo-4link+arm", fmi, an_output_is_an_input) == ""
 
 
-@pytest.mark.xfail(strict=True, reason=FINDING_5)
 @pytest.mark.parametrize("side", (0, 1), ids=("right", "left"))
 def test_a_model_file_whose_blob_has_a_range_more_than_its_side_is_refused_without_a_crash(side):
     assert run_damaged("kinarm-exo-4link", 3, a_range_more_in_the_blob(side)) == ""
