@@ -232,23 +232,28 @@ class Verification:
     failed: list = field(default_factory=list)
     summary: dict = field(default_factory=dict)
     note: str = ""  # what the run chose for the user, e.g. the bundled synthetic set when no paths were given
+    setup: str = ""  # the robot and plant it ran on, in one line (the report's subtitle)
 
-    def write(self, out: str | Path, force: bool = False) -> list[Path]:
-        """Write ``trials.csv``, ``summary.json`` and the figures into folder `out`, as ``armrobot
-        verify`` does: an earlier run's results there are kept unless `force`, and replaced
-        together or not at all; returns the written paths (the two tables first)."""
+    def write(self, out: str | Path, force: bool = False, report: bool = True) -> list[Path]:
+        """Write ``trials.csv``, ``summary.json``, the figures and (with `report`) the interactive
+        replay report ``report.html`` into folder `out`, as ``armrobot verify`` does: an earlier
+        run's results there are kept unless `force`, and replaced together or not at all;
+        returns the written paths (the two tables first, the report last)."""
         from armrobot.errors import make_folder
-        from armrobot.verification import report
+        from armrobot.verification import report as tables
+        from armrobot.viewer import REPORT, report_of_verification
 
         out = Path(out)
-        report.check_earlier(out, force, report.verify_figure)
+        tables.check_earlier(out, force, lambda name: tables.verify_figure(name) or name == REPORT)
         make_folder(out)  # a file in its place: one OutputError line, as the commands' --out
-        return report.write_results(out, self.trials, self.summary)[0]
+        written = tables.write_results(out, self.trials, self.summary)[0]
+        return written + ([report_of_verification(self.trials, out, self.setup)] if report else [])
 
 
 def verify(paths: Iterable[str | Path] | None = None, model: str = "kinarm-exo", conditions: Sequence[int] = (1, 2, 3, 4),
            as_condition: int | None = None, side: str | None = None, jobs: int = 1, dask: str | None = None,
-           plant: str | None = None, robot: str = "own", via_fmu: bool = False) -> Verification:
+           plant: str | None = None, robot: str = "own", via_fmu: bool = False, progress=None,
+           exclude: str | Path | None = None) -> Verification:
     """The study's verification and validation (its Tables 4 and 5) over trial files.
 
     `paths`: files or folders (.c3d, .csv, .mot, .sto); None (the default) is the bundled
@@ -261,14 +266,17 @@ def verify(paths: Iterable[str | Path] | None = None, model: str = "kinarm-exo",
     wherever its check passes); `robot` ``own`` (each file's own 4-link parameters, else
     `model`) or a bundled robot for every file; `via_fmu` the forward steps through FMUs.
     A path that does not exist raises :class:`armrobot.errors.TrialError` before any trial runs;
-    a bad file is returned in ``failed`` with its error, the others are evaluated.
+    a bad file is returned in ``failed`` with its error, the others are evaluated. `progress`
+    wraps the iterable of finished trials (e.g. a tqdm bar); `exclude`: a folder whose files are
+    not trials (an earlier run's output inside the paths).
     """
+    from armrobot.verification.report import setup_line
     from armrobot.verification.verification import evaluate_trials, summarise, trial_selection
 
-    files, note = trial_selection(None if paths is None else [Path(p) for p in paths])
+    files, note = trial_selection(None if paths is None else [Path(p) for p in paths], exclude=exclude)
     good, failed = evaluate_trials(files, model, as_condition, tuple(conditions), side, robot, plant, via_fmu, jobs,
-                                   dask)
-    return Verification(good, failed, summarise(good), note)
+                                   dask, progress)
+    return Verification(good, failed, summarise(good), note, setup_line(robot, model, plant, via_fmu))
 
 
 def cosimulate_ssp(path: str | Path, out: str | Path, stop_time: float | None = None, step: float | None = None,

@@ -81,7 +81,7 @@ class Frame:
     def to_dict(self) -> dict:
         """JSON form: the rotation is omitted when it is the identity."""
         out: dict = {"position": list(self.position)}
-        if not np.allclose(self.R, np.eye(3), atol=0.0, rtol=0.0):
+        if tuple(map(tuple, self.rotation)) != IDENTITY:  # exactly the identity (as tuples: no numpy per frame)
             out["rotation"] = [list(r) for r in self.rotation]
         return out
 

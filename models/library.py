@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 from pathlib import Path
 
@@ -144,7 +145,18 @@ def parameter_template(name: str) -> dict:
     return P.template(values, module.SPECS, comment)
 
 
+_SCHEMA_CHECKED: dict[str, None] = {}  # the JSON of the builders' descriptions the schema passed, in this process
+_SCHEMA_CHECKED_MAX = 64
+
+
 def _validated(desc: ModelDescription) -> ModelDescription:
-    """Builders construct descriptions directly; pass them through the schema and checks too."""
-    checked = from_dict(desc.to_dict(), desc.name)  # messages of the check name the model
+    """Builders construct descriptions directly; pass them through the schema and checks too (the
+    schema once per description in a process: a batch builds the same model for every trial)."""
+    d = desc.to_dict()
+    key = json.dumps([desc.name, d], sort_keys=True)
+    checked = from_dict(d, desc.name, schema=key not in _SCHEMA_CHECKED)  # messages of the check name the model
+    if key not in _SCHEMA_CHECKED:
+        if len(_SCHEMA_CHECKED) >= _SCHEMA_CHECKED_MAX:
+            _SCHEMA_CHECKED.pop(next(iter(_SCHEMA_CHECKED)))
+        _SCHEMA_CHECKED[key] = None
     return replace(checked, source="") if not desc.source else desc  # a bundled model comes from no file

@@ -115,11 +115,16 @@ def pyplot():
     return plt
 
 
+PANEL_MARGINS = dict(left=0.085, right=0.985, bottom=0.085, top=0.9, wspace=0.25, hspace=0.3)  # 2×2 panels, 9×6 in
+
+
 def save_figure(fig, title: str, path: Path) -> Path:
-    """Give `fig` its title, lay it out, write it to `path` (PNG, 100 dpi; whole or not at all), close it; `path`."""
+    """Give `fig` (2×2 panels, 9×6 in) its title and fixed margins, write it to `path` (PNG, 100
+    dpi; whole or not at all), close it; `path`. Fixed margins, not tight_layout: that lays every
+    label out twice, a third of a verify run's figure time."""
     try:
         fig.suptitle(title)
-        fig.tight_layout()
+        fig.subplots_adjust(**PANEL_MARGINS)
         write_file(path, lambda temporary: fig.savefig(temporary, dpi=100, format="png"), force=True, suffix=".png")
     finally:
         pyplot().close(fig)

@@ -10,6 +10,8 @@ joint torques TSHO = T1 − T2, TELB = T2 in N·m. Metrics per trial and joint: 
 
 from __future__ import annotations
 
+import json
+
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -119,7 +121,23 @@ def plants_for(trial: Trial, condition: int, model: str, robot: str = "own", var
     else:
         desc = library.model(model if condition == 1 else model + library.COUPLED, trial.side,
                              v.robot_parameters(None), v.subject(None))
-    return Plant(v.with_friction(desc))
+    return plant_of(v.with_friction(desc))
+
+
+_PLANTS: dict[str, Plant] = {}  # by description, in this process: a batch simulates every trial on a few models
+_PLANTS_MAX = 8
+
+
+def plant_of(desc) -> Plant:
+    """The plant of `desc`, built once per process (its reduced plant, C plant and stepping plant
+    with it): every trial of a batch with the same model shares it, as each runs to its end alone."""
+    key = json.dumps([desc.label, desc.to_dict()], sort_keys=True)
+    plant = _PLANTS.get(key)
+    if plant is None:
+        if len(_PLANTS) >= _PLANTS_MAX:
+            _PLANTS.pop(next(iter(_PLANTS)))
+        plant = _PLANTS[key] = Plant(desc)
+    return plant
 
 
 def evaluate(path: str | Path, model: str = "kinarm-exo", as_condition: int | None = None,
