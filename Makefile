@@ -60,7 +60,8 @@ smoke-wheel: test-venv
 clean:
 	rm -rf $(VENV) build *.egg-info
 
-# Speed figures of the plant (in process, FMU, verify, OpenSim beside): not part of make test.
+# Speed figures of the plant (in process, FMU, verify, OpenSim and MuJoCo beside): not part of make test.
 bench: test-venv
 	$(BIN)/python benchmarks/suite.py
 	$(BIN)/python benchmarks/cosim_speed.py
+	$(BIN)/python benchmarks/mujoco_4link.py
