@@ -44,7 +44,7 @@ import armrobot  # noqa: E402
 from armrobot.data.reach import minimum_jerk  # noqa: E402
 from armrobot.plant import channels  # noqa: E402
 from armrobot.plant.dynamics import forward_dynamics  # noqa: E402
-from armrobot.plant.reduced_plant import reduced_forward, use  # noqa: E402
+from armrobot.plant.reduced_plant import _reduced_series, reduced_forward, use  # noqa: E402
 from armrobot.plant.replay import ANGLE_OUTPUTS, initial_state  # noqa: E402
 from armrobot.plant.system import Plant  # noqa: E402
 
@@ -156,7 +156,8 @@ class MujocoRun:
         mujoco.mj_forward(self.model, self.data)
 
     def run(self) -> np.ndarray:
-        """qpos after every step (steps+1 × nq), stepping with mj_step; :attr:`max_gap` the loop's largest gap (m)."""
+        """qpos after every step (steps+1 × nq), stepping with mj_step (NaN where MuJoCo found the state diverged
+        and reset it: :attr:`diverged`); :attr:`max_gap` the loop's largest gap (m)."""
         self.reset()
         m, d = self.model, self.data
         out = np.empty((self.steps + 1, m.nq))
@@ -167,6 +168,9 @@ class MujocoRun:
             mujoco.mj_step(m, d)
             out[k + 1] = d.qpos
             self.max_gap = max(self.max_gap, self.loop_gap())
+        self.diverged = any(w.number for w in d.warning)  # MuJoCo found a bad qpos, qvel or qacc and reset
+        if self.diverged:
+            out[:] = np.nan
         return out
 
     def motion(self) -> np.ndarray:
@@ -229,12 +233,8 @@ def time_c_stepper(case: Case) -> float:
     c = reduced.native()
     steps = int(round((case.times[-1] - case.times[0]) / H))
     grid = case.times[0] + H * np.arange(steps + 1)
-    loads = case.loads
-
-    def reduced_series(at: np.ndarray) -> np.ndarray:
-        return sum(np.outer(np.interp(at, case.times, u), reduced.reduced_loads({n: 1.0})) for n, u in loads.items())
-
-    ends, middles = reduced_series(grid), reduced_series(grid[:-1] + H / 2)
+    # the reduced loads at each step's ends and middle, as reduced_forward hands them to the C stepper
+    ends, middles = (_reduced_series(reduced, case.loads, case.times, at) for at in (grid, grid[:-1] + H / 2))
     x0 = reduced.reduced_state(*case.state)
     use(case.plant, None)
     t0 = time.perf_counter()
@@ -266,6 +266,8 @@ def machine() -> str:
 
 def main() -> None:
     quick = "--quick" in sys.argv[1:]
+    # the sweep's unstable settings make MuJoCo warn; the table says so, and MUJOCO_LOG.TXT stays unwritten
+    mujoco.set_mju_user_warning(lambda message: None)
     repeat = 1 if quick else REPEAT
     results: dict = {"machine": machine(), "repeat": repeat, "step_s": H}
     print(f"MuJoCo beside armrobot, {MODEL}, 1 ms steps; machine: {results['machine']}; medians of {repeat}")
@@ -288,7 +290,7 @@ def main() -> None:
 
     # -- accuracy at 1 ms -------------------------------------------------------------------------
     ours = max_error(armrobot_angles(case, H), reference)
-    api_ms, api_angles = time_forward_api(case)
+    _, api_angles = time_forward_api(case)
     api_error = max_error(api_angles, reference)
     print("\nMuJoCo accuracy (RK4, 1 ms; impedance 0.9999 = MuJoCo's cap, critically damped, refsafe off unless said):")
     defaults = max_error(MujocoRun(case, Solver(), False).motion(), reference)
@@ -298,8 +300,8 @@ def main() -> None:
     for tc in SWEEP_TIMECONST:
         sweep[tc] = max_error(MujocoRun(case, replace(STIFF, solref=(tc, 1.0))).motion(), reference)
         print(f"  {f'connect timeconst {tc * 1e3:g} ms, load exact':88s} error {sweep[tc]:9.2e} rad"
-              + ("  (diverged)" if not sweep[tc] < 1.0 else ""))
-    tc = min((t for t in sweep if sweep[t] < 1.0), key=sweep.get)
+              + ("  (diverged)" if not np.isfinite(sweep[tc]) else ""))
+    tc = min((t for t in sweep if np.isfinite(sweep[t])), key=sweep.get)
     tuned = replace(STIFF, solref=(tc, 1.0))
     results["mujoco_defaults_error_rad"] = defaults
     results["mujoco_sweep_error_rad"] = {f"{t:g}": e for t, e in sweep.items()}
@@ -349,12 +351,13 @@ def main() -> None:
     accuracy = mj["error_rad"] / ours if ours > 0 else float("inf")
     results["ratios"] = {"speed_rollout_over_c_stepper": speed_c, "speed_mj_step_loop_over_forward": speed_py,
                          "error_mujoco_over_armrobot": accuracy}
-    met = speed_c >= 10 and accuracy >= 100
+    met = {"C loops": speed_c >= 10 and accuracy >= 100, "Python routes": speed_py >= 10 and accuracy >= 100}
     results["goal_met"] = met
     print(f"\nratios, MuJoCo ({headline}) over armrobot: time {speed_c:.0f}× (C loops), {speed_py:.0f}× (Python "
           f"routes); error {accuracy:.0f}×")
-    print(f"goal ≥ 10× faster at ≥ 100× smaller error: {'MET' if met else 'NOT MET'} "
-          f"(speed {speed_c / 10:.1f}× the goal, error {accuracy / 100:.1f}× the goal)")
+    print("goal ≥ 10× faster at ≥ 100× smaller error: "
+          + "; ".join(f"{k} {'MET' if v else 'NOT MET'}" for k, v in met.items())
+          + f" (speed {speed_c / 10:.1f}× and {speed_py / 10:.1f}× the goal, error {accuracy / 100:.1f}× the goal)")
     held = errors["tuned, load held at mid-step (motor)"]
     print("MuJoCo's floor: its soft connect lets (1 - impedance) of the unconstrained acceleration through, the "
           "impedance capped at 0.9999, so the loop gives by ~ (1 - d)·timeconst²·acceleration; RK4 at 1 ms diverges "
