@@ -12,11 +12,12 @@ Every number comes from the description (:mod:`armrobot.models`):
   order about the moving body's axes, as the description's motions compose (:mod:`armrobot.models.joints`);
   no range limits (the description's ranges are documented working ranges that armrobot checks,
   not stops);
-* a motor's rotor inertia (after the gear) as its joint's ``armature`` where the joint's parent
-  cannot turn (ground, or a body fixed to it): the rotor's kinetic energy ½ I q'² is then exactly
-  the armature's. Otherwise it is added to the child's inertia about the joint axis, as the
-  Exudyn plant does (with a thin disc's inertia across the axis, which MuJoCo's triangle
-  inequality needs and no rotation about parallel axes sees);
+* a motor's rotor inertia (after the gear), which the plant turns with its coordinate: its joint's
+  ``armature`` where nothing before it turns (a parent fixed to ground, no rotation before it in
+  the joint), the rotor's kinetic energy ½ I q'² being then exactly the armature's; on a joint's
+  last rotation under a turning parent, on the child body about the joint axis, as the Exudyn plant
+  does (with a thin disc's inertia across the axis, which MuJoCo's triangle inequality needs and
+  no rotation about parallel axes sees); elsewhere refused;
 * loop constraints: ``point`` as an equality ``connect``, ``weld`` as an equality ``weld``, both in
   the site form (the sites need not coincide in the reference configuration; the run starts from
   an assembled state); coordinate couplers as an equality ``joint`` (``polycoef`` c0, c1);
@@ -64,7 +65,7 @@ class Solver:
     refsafe: bool = True  # MuJoCo's clamp timeconst >= 2 timestep (positive solref only)
 
     def describe(self) -> str:
-        """One line naming the settings that differ from MuJoCo's defaults' meaning here."""
+        """The settings in one line."""
         imp = " ".join(f"{v:g}" for v in self.solimp)
         return (f"{self.integrator} {self.timestep * 1e3:g} ms, {self.solver} tol {self.tolerance:g}, jacobian "
                 f"{self.jacobian}, solref {self.solref[0]:g} {self.solref[1]:g}, solimp {imp}"
@@ -95,10 +96,28 @@ def _static(desc: ModelDescription) -> set[str]:
     return fixed
 
 
-def _rotor_on_body(desc: ModelDescription, joint: Joint, static: set[str]) -> dict[str, float]:
-    """Rotor inertias (kg·m²) of the joint's coordinates that go on its child body rather than as armature."""
+def _rotors(desc: ModelDescription, joint: Joint, static: set[str]) -> tuple[dict[str, float], dict[str, float]]:
+    """The rotor inertias (kg·m²) of the joint's coordinates: those that are armatures, those that go on the child.
+
+    The plant turns a rotor with its coordinate's link (:class:`armrobot.plant.system.Plant`: rotations only):
+    with a parent that cannot turn and no rotation before it in the joint, that is ½ I q'² (an armature);
+    as the joint's last motion, the child body's rotation."""
     rotors = {a.coordinate: a.rotor_inertia for a in desc.actuators if a.rotor_inertia}
-    return {} if joint.parent in static else {c.name: rotors[c.name] for c in joint.coordinates if c.name in rotors}
+    armature, on_body = {}, {}
+    turned = joint.parent not in static
+    for k, c in enumerate(joint.coordinates):
+        if c.kind != ROTATION:
+            continue
+        if c.name in rotors:
+            if not turned:
+                armature[c.name] = rotors[c.name]
+            elif k == len(joint.coordinates) - 1:
+                on_body[c.name] = rotors[c.name]
+            else:
+                raise ExportError(f"{desc.label}: coordinate {c.name!r}: MJCF export takes a rotor on a turning "
+                                  "parent only on its joint's last motion")
+        turned = True
+    return armature, on_body
 
 
 def _body(desc: ModelDescription, joint: Joint, parent: ET.Element, static: set[str]) -> ET.Element:
@@ -116,24 +135,23 @@ def _body(desc: ModelDescription, joint: Joint, parent: ET.Element, static: set[
     _placed(element, R, p)
     body = desc.body(joint.child)
     inertia = body.I.copy()
-    for name, rotor in _rotor_on_body(desc, joint, static).items():
+    armature, on_body = _rotors(desc, joint, static)
+    for name, rotor in on_body.items():
         axis = Rc @ np.asarray(desc.coordinate(name).axis, dtype=float)
         # a thin disc's: I about its axis, I/2 across it (MuJoCo refuses an inertia without the triangle
         # inequality); the plant adds the axial part alone, the same for motions about parallel axes
         inertia += rotor * (np.outer(axis, axis) + 0.5 * (np.eye(3) - np.outer(axis, axis)))
-    I = inertia
     ET.SubElement(element, "inertial", pos=_numbers(body.com), mass=_number(body.mass),
-                  fullinertia=_numbers([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
+                  fullinertia=_numbers(inertia[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]))
     if all(locked):
         return element
-    armature = {a.coordinate: a.rotor_inertia for a in desc.actuators} if joint.parent in static else {}
     # each axis is in the joint frame as moved by the preceding motions, MuJoCo's in the body frame as moved by
     # the preceding joints: the same frame turned by the joint frame's rotation on the child
     for c in joint.coordinates:
         axis = Rc @ np.asarray(c.axis, dtype=float)
         attributes = {"name": c.name, "type": "hinge" if c.kind == ROTATION else "slide", "pos": _numbers(pc),
                       "axis": _numbers(axis), "limited": "false"}
-        if armature.get(c.name):
+        if c.name in armature:
             attributes["armature"] = _number(armature[c.name])
         ET.SubElement(element, "joint", **attributes)
     return element
