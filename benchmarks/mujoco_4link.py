@@ -313,6 +313,8 @@ def main() -> None:
         "tuned, load exact, solver CG": (replace(tuned, solver="CG"), True),
         "tuned, load exact, cone elliptic, noslip 10": (replace(tuned, cone="elliptic", noslip_iterations=10), True),
         "tuned, load exact, tolerance 0 (no early stop)": (replace(tuned, tolerance=0.0), True),
+        # MuJoCo's default integrator, at the stiffest connect it keeps stable (refsafe's 2 steps)
+        "Euler, timeconst 2 ms, load exact": (replace(tuned, integrator="Euler", solref=(2 * H, 1.0), refsafe=True), True),
     }
     runs = {k: MujocoRun(case, *v) for k, v in variants.items()}
     errors = {k: max_error(r.motion(), reference) for k, r in runs.items()}
