@@ -10,7 +10,7 @@ interleaved repeats, the machine named):
   and against the full Exudyn closed chain at a 20 µs step (they must agree within 1e-8 rad);
 * armrobot at 1 ms: the C stepper's time per step and the public ``armrobot.forward``'s time per
   simulated second, and the max motor angle error (L1Ang, L2Ang, rad) against the reference;
-* MuJoCo (MJCF generated from the same description, :mod:`mujoco_mjcf`; RK4 at 1 ms, the loop an
+* MuJoCo (MJCF generated from the same description, :mod:`armrobot.export.mujoco`; RK4 at 1 ms, the loop an
   equality ``connect``): its defaults, then a sweep of the connect's time constant for the most
   accurate stable setting, with the load held over each step at its mid-step value (MuJoCo holds
   ``ctrl`` over a step) and applied exactly (an integrator actuator: ``ctrl`` = the load's rate);
@@ -37,16 +37,15 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from mujoco_mjcf import Solver, mjcf  # noqa: E402
+from armrobot.export.mujoco import Solver, mjcf
 
-import armrobot  # noqa: E402
-from armrobot.data.reach import minimum_jerk  # noqa: E402
-from armrobot.plant import channels  # noqa: E402
-from armrobot.plant.dynamics import forward_dynamics  # noqa: E402
-from armrobot.plant.reduced_plant import _reduced_series, reduced_forward, use  # noqa: E402
-from armrobot.plant.replay import ANGLE_OUTPUTS, initial_state  # noqa: E402
-from armrobot.plant.system import Plant  # noqa: E402
+import armrobot
+from armrobot.data.reach import minimum_jerk
+from armrobot.plant import channels
+from armrobot.plant.dynamics import forward_dynamics
+from armrobot.plant.reduced_plant import _reduced_series, reduced_forward, use
+from armrobot.plant.replay import ANGLE_OUTPUTS, initial_state
+from armrobot.plant.system import Plant
 
 MODEL = "kinarm-exo-4link"
 H = 1e-3

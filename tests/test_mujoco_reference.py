@@ -1,4 +1,4 @@
-"""MuJoCo as an independent oracle of the plant: the MJCF that benchmarks/mujoco_mjcf.py generates from a
+"""MuJoCo as an independent oracle of the plant: the MJCF that armrobot.export.mujoco generates from a
 description loads, has the description's bodies, joints, rotor inertias and loop, places every body where
 armrobot's tree kinematics do with armrobot's mass matrix, keeps the 4-link's loop closed at rest, and
 follows armrobot's reduced plant along a reach within the error `make bench` reports for it."""
@@ -24,7 +24,7 @@ from armrobot.plant.system import Plant
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 sys.path.insert(0, str(BENCHMARKS))
 from mujoco_4link import STIFF, Case, MujocoRun, armrobot_angles, max_error, reach_case  # noqa: E402
-from mujoco_mjcf import Solver, mjcf  # noqa: E402
+from armrobot.export.mujoco import Solver, mjcf
 
 PARAMETERS = json.loads(resources.files("armrobot.models.robots").joinpath("kinarm_exo_4link_params.json").read_text())
 # `make bench` reports MuJoCo (STIFF, loads applied exactly) within 2e-9 rad of the converged reference over its

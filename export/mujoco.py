@@ -1,4 +1,5 @@
-"""MuJoCo's MJCF of an armrobot description, for the side-by-side benchmark (benchmarks/mujoco_4link.py).
+"""MuJoCo's MJCF of an armrobot description: an export beside Modelica and OpenSim, which the
+side-by-side benchmark (benchmarks/mujoco_4link.py) and the MuJoCo oracle in the tests use.
 
 Every number comes from the description (:mod:`armrobot.models`):
 
