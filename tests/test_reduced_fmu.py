@@ -41,7 +41,9 @@ def test_the_default_fmu_holds_the_reduced_plant_and_says_so(passive, capsys):
     assert build["plant"] == "reduced" and equations["worst_residual"] == pytest.approx(residual, rel=0.1)
     out = passive.parent / "cli.fmu"
     assert cli.main(["build-fmu", "--model", "kinarm-exo-4link", "--plant", "full", "--out", str(out)]) == 0
-    assert capsys.readouterr().out.splitlines()[-1].endswith("plant: full (as requested)")
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[1].endswith("plant: full (as requested)")
+    assert printed[2].startswith("Python-hosted: its importer needs a Python")  # the full plant is not standalone
     assert "plant: full" in read_model_description(out).description
 
 
