@@ -7,6 +7,8 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass
 
+from armrobot.fmu.standalone import checksum
+
 HEADER = 24
 VARIABLE_FIELDS = 11  # vr, name, unit, causality, type, tunable, role, start, has a range, low, high
 CAUSALITY = 3
@@ -52,8 +54,9 @@ class ModelFile:
         assert at == len(self.values)
 
     def bytes(self) -> bytes:
-        return b"ARMPLANT" + struct.pack("<4I", 1, len(self.values), len(self.strings), 0) + struct.pack(
-            f"<{len(self.values)}d", *self.values) + self.strings
+        """The file, its header's checksum recomputed: a damage reaches the checks behind it."""
+        body = struct.pack(f"<{len(self.values)}d", *self.values) + self.strings
+        return b"ARMPLANT" + struct.pack("<4I", 1, len(self.values), len(self.strings), checksum(body)) + body
 
     def variable_field(self, k: int, field: int) -> int:
         """The value index of field `field` of the k-th variable record."""

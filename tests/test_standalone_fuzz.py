@@ -11,10 +11,11 @@ A bounded run goes into `make test` (about a minute on this machine); for a long
 (iterations x SCALE; a failure names its mode, seed and iteration, which replays alone with
 FUZZ_FIRST=iteration, 1 iteration and FUZZ_TRACE=1: see the driver's header.)
 
-Findings that are open have a reproducer below, marked xfail(strict=True) with the file, line and
-cause, so that a fix turns them into failures until the mark goes; while one is open the fuzz
-runs step around it (FUZZ_AVOID / FUZZ_PROTECT) so that they still look for others, and stop
-stepping around it as soon as its reproducer passes.
+Every finding keeps its reproducer below as a regression test, with the file, line and cause
+as found (FINDING_n); all six are fixed. A new one is marked xfail(strict=True) while open, so
+that its fix turns it into a failure until the mark goes, and the fuzz runs step around it
+(FUZZ_AVOID / FUZZ_PROTECT) so that they still look for others, and stop stepping around it as
+soon as its reproducer passes.
 """
 
 from __future__ import annotations
@@ -117,8 +118,9 @@ def run_damaged(model: str, fmi: int, damage) -> str:
     return "" if done.returncode == 0 and not any(r in text for r in REPORTS) else text
 
 
-def empty_arrays_report(fmi: int) -> str:
-    done = fuzz("kinarm-exo-4link", fmi, "empty-arrays", 1)
+def driver_report(fmi: int, mode: str) -> str:
+    """The text of a sanitized run of one of the driver's reproducing modes, '' if clean."""
+    done = fuzz("kinarm-exo-4link", fmi, mode, 1)
     text = done.stdout + done.stderr
     return "" if done.returncode == 0 and not any(r in text for r in REPORTS) else text
 
@@ -180,8 +182,10 @@ def refused_set_state_moves_time(fmi: int) -> bool:
 def open_findings() -> frozenset[str]:
     """The findings below whose reproducer still fails."""
     found = set()
-    if empty_arrays_report(2) or empty_arrays_report(3):
+    if driver_report(2, "empty-arrays") or driver_report(3, "empty-arrays"):
         found.add("null-empty-strings")
+    if driver_report(2, "many-strings") or driver_report(3, "many-strings"):
+        found.add("many-strings")
     if refused_set_state_moves_time(2) or refused_set_state_moves_time(3):
         found.add("restore-time")
     if run_damaged("kinarm-exo-4link+arm", 3, forces_count_is_huge):
@@ -194,7 +198,7 @@ def open_findings() -> frozenset[str]:
 
 
 def avoided() -> tuple[str, ...]:
-    return tuple(f for f in ("null-empty-strings", "restore-time") if f in open_findings())
+    return tuple(f for f in ("null-empty-strings", "many-strings", "restore-time") if f in open_findings())
 
 
 def protected(model: str, fmi: int) -> list[tuple[int, int]]:
@@ -216,6 +220,12 @@ FINDING_1 = ("fmu/native/plant/unit.c:588 unit_get_strings: memcpy(values, u->st
              "(fmi2GetString / fmi3GetString of no values into a NULL array) is undefined behaviour (C11 7.24.1: "
              "memcpy's pointers must be valid even for size 0); UBSan: 'null pointer passed as argument 1'. "
              "Fix: `if (n) memcpy(...)`, or return before it when n == 0")
+FINDING_6 = ("fmu/native/plant/unit.c:586 unit_get_strings writes u->strings[i] for every i < n, but u->strings "
+             "holds n_variables pointers (unit.c:149): fmi2GetString / fmi3GetString of more value references "
+             "than the model has variables (the side asked for 25 times of the robot alone's 24 variables; FMI "
+             "allows repeated value references) writes past the block (ASan heap-buffer-overflow WRITE). Found "
+             "by the long run (ARMROBOT_FUZZ_SCALE=15, seed 99). Fix: grow u->strings to n when a call asks for "
+             "more (they need live only until the next call)")
 FINDING_2 = ("fmu/native/plant/unit.c:708 unit_restore sets u->time = time before build_plant (line 712) can "
              "fail; the failure path (line 713) puts the values back but not the time: a refused setFMUState "
              "moves the FMU to the state's time, and the next doStep from its own time is refused. Fix: keep "
@@ -239,7 +249,12 @@ FINDING_5 = ("fmu/native/plant/unit.c:254-256 build_plant (and refuse_step, line
 
 @pytest.mark.parametrize("fmi", (2, 3))
 def test_every_getter_and_setter_takes_no_values_with_null_arrays(fmi):
-    assert empty_arrays_report(fmi) == ""
+    assert driver_report(fmi, "empty-arrays") == ""
+
+
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_a_string_asked_for_more_often_than_the_model_has_variables_is_given_every_time(fmi):
+    assert driver_report(fmi, "many-strings") == ""
 
 
 @pytest.mark.parametrize("fmi", (2, 3))

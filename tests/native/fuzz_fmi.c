@@ -23,12 +23,14 @@
  *                   near or related to it (counts +- 1, 0, -1, huge, another index, ...);
  *   model-use       an instance of the model file in SCRATCH (as it is) used ITERATIONS times;
  *   empty-arrays    every getter and setter with no values and NULL arrays, in every mode;
+ *   many-strings    the side read as a string more times in one call than the model has variables;
  *   dump-state      writes one serialized state (after a few steps) to the file SCRATCH;
  *   self-test-*     a read past a heap block (-heap), a signed overflow (-overflow), a leak
  *                   (-leak): the sanitizers of this build must report each.
  * Known findings a run steps around, so that it can look for others while they are open
  * (tests/test_standalone_fuzz.py passes those whose reproducer still fails):
  *   FUZZ_AVOID=null-empty-strings  no get string of zero values into a NULL array;
+ *   FUZZ_AVOID=many-strings        no get string of more values than the model has variables;
  *   FUZZ_AVOID=restore-time        a refused setFMUState that changes the instance is noted, not fatal;
  *   FUZZ_PROTECT=a-b,c-d           the model modes leave the file's bytes [a, b), [c, d) alone.
  * Iteration k of a mode draws from a generator seeded with (SEED, k), so that any one of them
@@ -862,6 +864,8 @@ static void random_call(Slot *s)
     }
     case 19: {
         const char *values[MOST + 1];
+        if (avoided("many-strings") && n >= n_vars)
+            n = n_vars - 1;
         random_vrs(vr, n, 's');
         const char **into = chance(3) && !(n == 0 && avoided("null-empty-strings")) ? NULL : values;
 #if FUZZ_FMI == 2
@@ -1569,6 +1573,32 @@ static void mode_empty_arrays(void)
     free_instance(&s);
 }
 
+/* one get of the side, as a string, (variables + 4) times over: each answer is the side */
+static void mode_many_strings(void)
+{
+    start_iteration(0);
+    Slot s;
+    const Var *side = var_of('s', 'p');
+    if (!side || !new_slot(&s, resources, 0))
+        problem("the FMU does not instantiate, or has no side");
+    advance(&s); /* Initialization Mode: FMI 2 gets strings from there on */
+    unsigned vr[sizeof vars / sizeof *vars + 4];
+    const char *values[sizeof vars / sizeof *vars + 4];
+    size_t n = n_vars + 4;
+    for (size_t i = 0; i < n; ++i)
+        vr[i] = side->vr;
+    int status;
+#if FUZZ_FMI == 2
+    CALL("fmi2GetString", &s, fmi2GetString(s.h, vr, n, values));
+#else
+    CALL("fmi3GetString", &s, fmi3GetString(s.h, vr, n, values, n));
+#endif
+    for (size_t i = 0; status <= 1 && i < n; ++i)
+        if (!values[i] || (strcmp(values[i], "right") != 0 && strcmp(values[i], "left") != 0))
+            problem("the side read as %s", values[i] ? values[i] : "NULL");
+    free_instance(&s);
+}
+
 static void mode_dump_state(const char *out)
 {
     start_iteration(0);
@@ -1632,6 +1662,8 @@ int main(int argc, char **argv)
         mode_states(first, count, argv + 8, argc > 8 ? argc - 8 : 0);
     } else if (strcmp(mode_name, "empty-arrays") == 0) {
         mode_empty_arrays();
+    } else if (strcmp(mode_name, "many-strings") == 0) {
+        mode_many_strings();
     } else if (strcmp(mode_name, "model-use") == 0 && scratch) {
         mode_model_use(first, count);
         printf("instantiated %lu times\n", instantiated);

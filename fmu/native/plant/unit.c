@@ -47,7 +47,6 @@ struct Unit {
     size_t *inputs;          /* the input variables, in value-reference order (the blob's too) */
     size_t friction[2];      /* FORCES records of the motors' frictions, when on */
     double *vector, *blob, *scratch;
-    const char **strings;    /* fmi*GetString's answers, valid until the next call */
 };
 
 /* -- messages ------------------------------------------------------------------------------ */
@@ -146,8 +145,7 @@ Unit *unit_new(const UnitStart *start)
     u->vector = calloc(largest, sizeof *u->vector);
     u->blob = calloc(largest + 22, sizeof *u->blob); /* the blob and two friction records */
     u->scratch = calloc(2 * (n ? n : 1), sizeof *u->scratch);
-    u->strings = calloc(n ? n : 1, sizeof *u->strings);
-    if (!u->values || !u->refused || !u->inputs || !u->vector || !u->blob || !u->scratch || !u->strings) {
+    if (!u->values || !u->refused || !u->inputs || !u->vector || !u->blob || !u->scratch) {
         say(u, STATUS_FATAL, "cannot instantiate: out of memory");
         unit_free(u);
         return NULL;
@@ -179,7 +177,6 @@ void unit_free(Unit *u)
     free(u->vector);
     free(u->blob);
     free(u->scratch);
-    free(u->strings);
     free(u);
 }
 
@@ -591,6 +588,8 @@ int unit_get_strings(Unit *u, const unsigned *vr, size_t n, const char **values)
         return STATUS_OK;
     if (!vr || !values)
         return say(u, STATUS_ERROR, "get string: NULL arrays for %zu values", n);
+    /* Every reference checked before any answer is written: a refused call leaves values as they
+     * were. The answers are static names, valid as long as the FMU. */
     for (size_t i = 0; i < n; ++i) {
         long k = index_of(u, vr[i]);
         if (k < 0)
@@ -599,9 +598,9 @@ int unit_get_strings(Unit *u, const unsigned *vr, size_t n, const char **values)
         if (v->type != TYPE_STRING)
             return say(u, STATUS_ERROR, "get string: %s (value reference %u) is %s, not string", v->name, vr[i],
                        type_kind(v->type));
-        u->strings[i] = SIDE_NAMES[(int)u->values[k]];
     }
-    memcpy(values, u->strings, n * sizeof *values);
+    for (size_t i = 0; i < n; ++i)
+        values[i] = SIDE_NAMES[(int)u->values[index_of(u, vr[i])]];
     return STATUS_OK;
 }
 
