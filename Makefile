@@ -12,7 +12,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 # `make run` needs armrobot and its dependencies; the test extras (OpenSim, pymoca, rumoca,
-# libcosim, fmutool, pdoc, ...) come with `make test` only.
+# libcosim, fmutool, Sphinx, ...) come with `make test` only.
 $(STAMP): $(BIN)/python pyproject.toml setup.py $(wildcard plant/native/*.c plant/native/*.h)
 	$(BIN)/python -m pip install --quiet -e .
 	touch $(STAMP)
@@ -43,14 +43,13 @@ run-fmu: venv
 test: test-venv docs smoke-wheel
 	$(BIN)/python -m pytest -q
 
-# The API reference, from the docstrings (pdoc), into build/docs/api (not committed);
-# a warning fails it.
-API_MODULES := armrobot armrobot.api armrobot.errors armrobot.controllers
+# The documentation site (Sphinx + MyST: docs/*.md, the API and command-line reference generated
+# from the docstrings and the argument parser) into build/docs/html (not committed); any warning
+# (a broken link or anchor, a page in no table of contents, a docstring Sphinx cannot read) fails it.
 docs: test-venv
-	rm -rf build/docs/api && mkdir -p build
-	$(BIN)/python -W error::UserWarning -m pdoc --docformat restructuredtext -o build/docs/api $(API_MODULES) 2> build/docs.log \
-	  && test ! -s build/docs.log || { cat build/docs.log; exit 1; }
-	@echo "API reference: build/docs/api/index.html"
+	rm -rf build/docs
+	$(BIN)/python -m sphinx -W --keep-going -q -b html docs build/docs/html
+	@echo "documentation: build/docs/html/index.html"
 
 # The wheel as a user installs it: built, put in a fresh venv outside the checkout with
 # its declared dependencies, then dof --all, build-fmu, verify and fmpy from elsewhere.
