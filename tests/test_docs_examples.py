@@ -2,8 +2,9 @@
 
 The examples are the fenced blocks tagged ``sh`` or ``python``. Each page's examples run in
 order in one fresh temporary folder (a later block may use what an earlier one wrote, as
-on the page), holding a copy of the checkout's ``examples/`` and ``data/`` so that the paths
-the pages use (``examples/reach.csv``, ``data/bundled/...``) are there. Shell blocks run in
+on the page), holding a copy of the checkout's ``examples/`` and ``data/`` and a link ``.venv`` to the test
+venv, so that the paths the pages use (``examples/reach.csv``, ``data/bundled/...``,
+``.venv/bin/activate``) are there. Shell blocks run in
 ``bash -e -o pipefail`` with the test venv's ``bin`` first on ``PATH`` (as after
 ``. .venv/bin/activate``); Python blocks are saved as a script and run with the venv's Python.
 A block must exit with status 0.
@@ -100,9 +101,11 @@ def test_marks_are_few_and_say_why():
 
 
 def _folder(tmp_path: Path) -> Path:
-    """A reader's working folder: the checkout's examples/ and data/ beside whatever the page writes."""
+    """A reader's working folder: the checkout's examples/ and data/ (copies) and its .venv (a link to
+    the venv running the tests) beside whatever the page writes."""
     for name in ("examples", "data"):
         shutil.copytree(ROOT / name, tmp_path / name, ignore=shutil.ignore_patterns("__pycache__"))
+    (tmp_path / ".venv").symlink_to(BIN.parent, target_is_directory=True)
     return tmp_path
 
 
