@@ -100,7 +100,7 @@ def _plant(target: ModelDescription | Plant) -> Plant:
 
 def inverse(target: ModelDescription | Plant, time: np.ndarray, angles: Series, rates: Series | None = None,
             accelerations: Series | None = None, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
-            convention: str = "kinarm", plant: str | None = None) -> Series:
+            convention: str = "kinarm", plant: str | None = None, progress=None) -> Series:
     """The torques that produce a recorded motion (mixed dynamics).
 
     `time` (s) and the robot's `angles` ``{"L1Ang", "L2Ang"}`` (rad) at those times;
@@ -113,7 +113,8 @@ def inverse(target: ModelDescription | Plant, time: np.ndarray, angles: Series, 
     are (:func:`armrobot.data.trial.checked_series`): a TrialError names the argument, key and sample.
     `plant` ``reduced`` (the exact reduced plant, in closed form for all samples at once; refused
     when its check fails), ``full`` (the closed-chain Exudyn plant, sample by sample) or None:
-    reduced wherever its check passes.
+    reduced wherever its check passes. `progress(done, total)` hears of the full plant's samples
+    (e.g. :func:`armrobot.progress.meter`'s callback).
     """
     time = _checked_time("inverse", time)
     angles, rates, accelerations = (checked_series(f"inverse: {name}", time, series, ANGLE_KEYS,
@@ -125,7 +126,8 @@ def inverse(target: ModelDescription | Plant, time: np.ndarray, angles: Series, 
     choice, plant = plant, _plant(target)
     use(plant, choice)
     convert = (lambda d: angles_to_kinarm(d, convention) if d else None)
-    result, torques = motor_torques(plant, time, convert(angles), convert(rates), convert(accelerations), cutoff_hz)
+    result, torques = motor_torques(plant, time, convert(angles), convert(rates), convert(accelerations), cutoff_hz,
+                                    progress)
     recorded = torques_from_kinarm({k: torques[k] for k in ("motor1", "motor2")}, convention)
     out = {f"{name}_torque": value for name, value in recorded.items()}
     out.update({k: v for k, v in torques.items() if k.endswith("_torque")})
@@ -149,7 +151,7 @@ def _check_finite(where: str, plant: Plant, q: np.ndarray, time: np.ndarray, res
 
 def forward(target: ModelDescription | Plant, time: np.ndarray, torques: Series | None = None,
             start: Start | None = None, controllers: Sequence[Controller] = (), max_step: float = 1e-3,
-            convention: str = "kinarm", plant: str | None = None) -> Series:
+            convention: str = "kinarm", plant: str | None = None, progress=None) -> Series:
     """The motion under motor torques and/or controllers (forward dynamics).
 
     `torques` ``{"motor1", "motor2"}`` (N·m, in `convention`, linear between the samples
@@ -161,7 +163,8 @@ def forward(target: ModelDescription | Plant, time: np.ndarray, torques: Series 
     ``L2Ang`` (rad, in `convention`), ``shoulder_angle``, ``elbow_angle`` and, with the arm,
     the arm's angle outputs. `plant` ``reduced`` (the exact reduced plant; refused when its
     check fails), ``full`` (the closed-chain Exudyn plant) or None: reduced wherever its
-    check passes.
+    check passes. `progress(done, total)` hears of the steps taken one by one (the full plant's;
+    the reduced plant's with controllers).
     """
     time = _checked_time("forward", time)
     torques = checked_series("forward: torques", time, torques, TORQUE_KEYS, required=convention != "kinarm")
@@ -181,14 +184,15 @@ def forward(target: ModelDescription | Plant, time: np.ndarray, torques: Series 
             pre = channels.robot_prefix(desc)
             loads = channels.loads_from_channel_torques(desc, {pre + k: v for k, v in kinarm.items()})
             motion = forward_dynamics(plant, time, loads, *start_state, max_step=max_step,
-                                      controller=closed_loop(plant, _checked_controllers(plant, controllers)))
+                                      controller=closed_loop(plant, _checked_controllers(plant, controllers)),
+                                      progress=progress)
             values = {n: motion.q[:, i] for i, n in enumerate(plant.names)}
             angles = channels.angles(desc, values, [o.name for o in desc.outputs if o.kind == "angle"])
             outputs = {k[len(pre):] if pre and k.startswith(pre) else k: v for k, v in angles.items()}
         else:
             zero = np.zeros_like(time)
             _, outputs = motion_from_torques(plant, time, {k: kinarm.get(k, zero) for k in ("motor1", "motor2")},
-                                             start_state)
+                                             start_state, progress)
     except ArmrobotError:
         check_mass(plant, start_state[0])  # a model with no mass to move: the description's fault, said so
         raise

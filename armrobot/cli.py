@@ -132,12 +132,13 @@ def cmd_inverse(args) -> int:
     from armrobot.data import csvfile
     from armrobot.data.files import read_trial
     from armrobot.data.trial import recorded_angles
+    from armrobot.progress import meter
 
     desc = _model(args)
     trial = read_trial(args.trial, args.side)  # by suffix, as verify reads it
-    with _naming(args.trial):
+    with _naming(args.trial), meter(f"inverse: {trial.time.size} samples", "sample") as progress:
         columns = {"time": trial.time, **api.inverse(desc, trial.time, *recorded_angles(trial), args.cutoff,
-                                                     args.convention, args.plant)}
+                                                     args.convention, args.plant, progress)}
     csvfile.write(args.out, columns, args.force)
     print(f"wrote {args.out}: {trial.time.size} samples, columns {', '.join(columns)}")
     return 0
@@ -149,6 +150,7 @@ def cmd_forward(args) -> int:
     from armrobot.data.files import read_trial
     from armrobot.data.trial import channel, check_sampling, recorded_angles
     from armrobot.plant.replay import trial_start
+    from armrobot.progress import meter
 
     desc = _model(args)
     table = csvfile.read(args.torques, args.side)
@@ -161,8 +163,9 @@ def cmd_forward(args) -> int:
             if not rates:  # the start rates from the smoothing spline
                 check_sampling(str(args.trial), trial.time, args.cutoff)
             start = trial_start(trial.time, angles, rates, args.cutoff)
-    with _naming(args.torques):
-        outputs = api.forward(desc, table.time, torques, start, convention=args.convention, plant=args.plant)
+    with _naming(args.torques), meter(f"forward: {table.time.size} samples", "step") as progress:
+        outputs = api.forward(desc, table.time, torques, start, convention=args.convention, plant=args.plant,
+                              progress=progress)
     columns = {"time": table.time, channel(args.side, "L1Ang"): outputs["L1Ang"],
                channel(args.side, "L2Ang"): outputs["L2Ang"],
                "shoulder_angle": outputs["shoulder_angle"], "elbow_angle": outputs["elbow_angle"]}
@@ -208,8 +211,7 @@ def cmd_roundtrip(args) -> int:
 
 def cmd_verify(args) -> int:
     """Replay trials through the study's chains; print Tables 4 and 5; write trials.csv, summary.json, figures."""
-    from tqdm import tqdm
-
+    from armrobot.progress import bar_of, stage
     from armrobot.verification import batch, report
     from armrobot.verification.verification import check_robot, evaluate_trials, summarise, trial_selection
     from armrobot.viewer import REPORT, report_of_verification
@@ -230,9 +232,8 @@ def cmd_verify(args) -> int:
     print(report.setup_line(args.robot, args.model, args.plant, args.via_fmu))
     if note:
         print(note)
-    bar = dict(total=len(files), unit="trial", desc="verify", disable=None)
     good, failed = evaluate_trials(files, args.model, args.as_condition, conditions, args.side, args.robot,
-                                   args.plant, args.via_fmu, args.jobs, args.dask, lambda xs: tqdm(xs, **bar))
+                                   args.plant, args.via_fmu, args.jobs, args.dask, bar_of("verify", "trial", len(files)))
     batch.require_success(len(good), [r.error for r in failed], _nothing_evaluated(len(files), len(failed),
                                                                                  conditions, out))
     make_folder(out, f"--out {out}")
@@ -247,23 +248,21 @@ def cmd_verify(args) -> int:
 
         print("\n".join(comparison(good)))
         print()
-    written, stale = report.write_results(out, good, summary)
+    with stage("verify: tables and figures"):
+        written, stale = report.write_results(out, good, summary)
     print(f"{len(good)} trial(s) evaluated; wrote {written[0]}, {written[1]} and {len(written) - 2} figure(s) in {out}"
           + (f"; removed {len(stale)} figure(s) of the earlier run" if stale else ""))
-    _report(args, lambda: report_of_verification(good, out, report.setup_line(args.robot, args.model, args.plant,
-                                                                               args.via_fmu)))
+    if not args.no_report:
+        with stage("verify: replay report"):
+            path = report_of_verification(good, out, report.setup_line(args.robot, args.model, args.plant,
+                                                                       args.via_fmu))
+        print(f"wrote {path} (the replay report: open it in a browser)")
     for r in good:
         for note in r.notes:
             print(f"armrobot: note: {r.file}: {note}", file=sys.stderr)
     batch.report_warnings(good)
     batch.report_errors(r.error for r in failed)
     return 2 if failed else 0
-
-
-def _report(args, write) -> None:
-    """Write a command's replay report (armrobot.viewer) unless --no-report; say where."""
-    if not args.no_report:
-        print(f"wrote {write()} (the replay report: open it in a browser)")
 
 
 def _nothing_evaluated(files: int, failed: int, conditions: tuple[int, ...], out: Path) -> str:
@@ -274,13 +273,12 @@ def _nothing_evaluated(files: int, failed: int, conditions: tuple[int, ...], out
 
 
 def cmd_generate_data(args) -> int:
-    from tqdm import tqdm
-
+    from armrobot.progress import bar_of
     from armrobot.verification.synthetic import bundled_dir, generate
 
     out = Path(args.out) if args.out else bundled_dir()
     check_out_folder(out)
-    written = generate(out, args.force, progress=lambda xs: tqdm(xs, unit="trial", desc="generate", disable=None))
+    written = generate(out, args.force, progress=bar_of("generate", "trial"))
     print(f"wrote {len(written)} synthetic trials to {out}")
     return 0
 
@@ -410,9 +408,8 @@ def cmd_import_osim(args) -> int:
 
 def cmd_sweep(args) -> int:
     """The verification pipeline over a grid of model variants; one table (sweep.csv)."""
-    from tqdm import tqdm
-
     from armrobot.errors import refuse_overwrite
+    from armrobot.progress import bar_of
     from armrobot.verification import batch, sweep
     from armrobot.verification.verification import trial_selection
 
@@ -430,8 +427,7 @@ def cmd_sweep(args) -> int:
         print(note)
     points = len(spec.points())  # an empty grid is one point: the nominal model
     runs = points * len(files)
-    rows = sweep.run(spec, files, args.jobs, args.dask, lambda xs: tqdm(xs, total=runs, unit="run", desc="sweep",
-                                                                        disable=None))
+    rows = sweep.run(spec, files, args.jobs, args.dask, bar_of("sweep", "run", runs))
     good = [(p, r) for p, r in rows if not r.error]
     batch.require_success(len(good), [r.error for _, r in rows],
                           f"no run succeeded: all {len(rows)} run(s) failed (above); nothing written to {out}")

@@ -2,11 +2,15 @@
 
 * in process: µs per 1 ms step and real-time factor of the stepping plant (full; its planar
   loops closed in their plane, and beside it every loop closed in 3-D) and of the exact
-  reduced plant (RK4), 4 models (``python benchmarks/suite.py --in-process``: only these);
+  reduced plant (RK4 in C, the loop of ``armrobot.forward``; beside it the Python reference of
+  the same steps), 4 models (``python benchmarks/suite.py --in-process``: only these);
+* ``armrobot.inverse`` and ``armrobot.forward`` of a 10 s motion at 1 kHz on the default
+  (reduced) plant, and on the full closed chain (1 s measured, per 10 s), each model;
 * the importer's floor: fmpy driving a C FMU that does almost nothing, same call pattern;
 * the plant FMU in fmpy (FMI 2.0) at 1 ms and 10 ms communication steps, every output read
-  each step (interaction wrench included), and its ratio to the in-process cost, with either
-  plant inside;
+  each step (interaction wrench included), and its ratio to the in-process cost and to the
+  floor, with either plant inside; beside the standalone (C) FMU, the Python-hosted FMU of the
+  same reduced plant;
 * ``armrobot verify`` on the 96 bundled trials, ``--jobs 2``, ``--robot own`` and
   ``--robot kinarm-exo``: wall time, CPU time and peak memory (largest process);
 * the same 4-link in OpenSim (built through OpenSim's API from the description,
@@ -34,8 +38,10 @@ from pathlib import Path
 
 import numpy as np
 
+import armrobot
+from armrobot.data.reach import kinarm_reach
 from armrobot.models import model
-from armrobot.plant.reduced_plant import ReducedPlant, ReducedStepper
+from armrobot.plant.reduced_plant import ReducedPlant, ReducedStepper, reduced_forward
 from armrobot.plant.replay import initial_state
 from armrobot.plant.stepping import SteppingPlant
 from armrobot.plant.system import Plant
@@ -43,6 +49,9 @@ from armrobot.plant.system import Plant
 REPEAT = int(os.environ.get("BENCH_REPEAT", 3))
 MODELS = ("kinarm-exo-4link", "kinarm-exo", "kinarm-exo-4link+arm", "kinarm-exo+arm")
 TARGET_US = {"kinarm-exo-4link": 20, "kinarm-exo": 100, "kinarm-exo-4link+arm": 50, "kinarm-exo+arm": 160}
+TARGET_REDUCED_US = 0.5  # a step of the reduced plant in C (in process)
+TARGET_API_MS = {"inverse": {False: 50, True: 100}, "forward": {False: 10, True: 20}}  # 10 s at 1 kHz; by arm
+TARGET_OVER_FLOOR = {False: 1.15, True: 1.25}  # the plant FMU's step in fmpy over the floor's, by arm
 H = 1e-3
 PLANTS = ("full", "reduced")
 
@@ -64,16 +73,28 @@ def _stepper(plant: Plant, kind: str, h: float = H, planar: bool = True):
 
 
 def in_process(name: str, span: float = 1.0, kind: str = "full", planar: bool = True) -> float:
-    """Median µs per 1 ms step of the stepping plant (or the reduced plant), loads changed every step."""
+    """Median µs per 1 ms step of the stepping plant (or of the reduced plant: ``reduced`` its RK4
+    loop in C, as ``armrobot.forward`` runs it; ``reduced-python`` the Python reference of the same
+    steps), the loads changed every step."""
     plant = Plant(model(name))
     m1, m2 = _motors(plant)
     q0, v0 = initial_state(plant, {"L1Ang": 0.0, "L2Ang": math.pi / 2})
-    fast = _stepper(plant, kind, planar=planar)
+    n = int(round(span / H))
+    if kind == "reduced":
+        reduced = ReducedPlant.of(plant)
+        t = np.linspace(0.0, span, n + 1)
+        loads = dict(zip((m1, m2), np.array([_torques(x) for x in t]).T))
+        runs = []
+        for _ in range(REPEAT):
+            t0 = time.perf_counter()
+            reduced_forward(reduced, t, loads, q0, v0, H)
+            runs.append((time.perf_counter() - t0) / n * 1e6)
+        return statistics.median(runs)
+    fast = _stepper(plant, "full" if kind == "full" else "reduced", planar=planar)
     runs = []
     for _ in range(REPEAT):
         fast.set_loads({})
         fast.set_state(q0, v0)
-        n = int(round(span / H))
         t0 = time.perf_counter()
         for k in range(n):
             a, b = _torques((k + 1) * H)
@@ -81,6 +102,31 @@ def in_process(name: str, span: float = 1.0, kind: str = "full", planar: bool = 
             fast.advance(H, 1)
         runs.append((time.perf_counter() - t0) / n * 1e6)
     return statistics.median(runs)
+
+
+def api_runs(name: str, span: float = 10.0, plant: str | None = None, repeat: int = REPEAT) -> dict:
+    """Median wall ms of ``armrobot.inverse`` (a reach's angles, `span` s at 1 kHz) and of
+    ``armrobot.forward`` (its torques back), on `name`'s plant `plant` (None: the default, reduced),
+    the plant built once beforehand (as a session reuses it)."""
+    target = Plant(model(name, passive_moments=name.endswith("+arm")))
+    out_and_back = [kinarm_reach(side="right"), kinarm_reach((30.0, 0.0), (65.0, 90.0), side="right")]
+    n = int(round(span * 1000))
+    t = np.arange(n + 1) * 1e-3
+    # reaches out and back, back to back (each starts and ends at rest: the motion stays smooth), 1 s each
+    angles = {k: np.concatenate([out_and_back[0][f"Right_{k}"][:1]] + [out_and_back[j % 2][f"Right_{k}"][1:]
+                                                                       for j in range(int(round(span)))])[: t.size]
+              for k in ("L1Ang", "L2Ang")}
+    armrobot.inverse(target, t[:50], {k: v[:50] for k, v in angles.items()}, plant=plant)  # the plant's first use
+    out = {"inverse": [], "forward": []}
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        torques = armrobot.inverse(target, t, angles, plant=plant)
+        t1 = time.perf_counter()
+        armrobot.forward(target, t, {k: torques[f"{k}_torque"] for k in ("motor1", "motor2")}, plant=plant)
+        t2 = time.perf_counter()
+        out["inverse"].append((t1 - t0) * 1e3)
+        out["forward"].append((t2 - t1) * 1e3)
+    return {k: statistics.median(v) for k, v in out.items()}
 
 
 def fmpy_runs(path: Path, comm: float, read: bool = True, span: float = 1.0, inputs: list[str] | None = None,
@@ -136,39 +182,44 @@ def importer_floor(folder: Path, span: float = 1.0) -> float:
 
 def fmu(name: str, folder: Path, span: float = 1.0, kind: str = "full") -> dict:
     """Median µs per internal step of the plant FMU (with the `kind` plant inside) in fmpy at 1 ms
-    and 10 ms communication steps, with and without reading the outputs."""
+    and 10 ms communication steps, with and without reading the outputs; for the reduced plant
+    (standalone, C) also its Python-hosted FMU at 1 ms."""
     from armrobot.fmu.builder import build_fmu
 
     robot, arm = (name.split("+")[0], "passive") if "+arm" in name else (name, "none")
-    path = build_fmu(robot, folder / f"{name}_{kind}.fmu", arm=arm, fmi=2, plant=kind)
-    per_step = lambda comm, read: statistics.median(fmpy_runs(path, comm, read, span)) / (span / H) * 1e6  # noqa: E731
-    out = {f"{comm * 1e3:g}ms{'' if read else '_no_outputs'}": per_step(comm, read)
+    path = build_fmu(robot, folder / f"{name}_{kind}.fmu", arm=arm, fmi=2, plant=kind, platforms="host")
+    per_step = lambda path, comm, read: statistics.median(fmpy_runs(path, comm, read, span)) / (span / H) * 1e6  # noqa: E731
+    out = {f"{comm * 1e3:g}ms{'' if read else '_no_outputs'}": per_step(path, comm, read)
            for comm in (1e-3, 1e-2) for read in (True, False)}
-    if kind == "reduced":  # the same FMU with its native kernel off: every call in Python, as before it
-        os.environ["ARMROBOT_FMU_KERNEL"] = "0"
-        try:
-            out["1ms_kernel_off"] = per_step(1e-3, True)
-        finally:
-            del os.environ["ARMROBOT_FMU_KERNEL"]
+    if kind == "reduced":  # the FMU the standalone one replaces: the same reduced plant hosted in Python
+        hosted = build_fmu(robot, folder / f"{name}_hosted.fmu", arm=arm, fmi=2, plant=kind, platforms="host",
+                           runtime="python")
+        out["1ms_python_hosted"] = per_step(hosted, 1e-3, True)
     return out
 
 
 def verify(robot: str) -> dict:
     """Wall time (s), CPU time (s, all its processes: what a loaded machine distorts least) and
-    peak memory (MiB, largest process) of verify on the bundled set."""
-    runs, cpu, peak = [], [], 0.0
+    peak memory (MiB, largest process) of verify on the bundled set, and the wall time of each
+    stage it reports (the trials, the tables and figures, the replay report)."""
+    runs, cpu, peak, stages = [], [], 0.0, {}
     exe = Path(sys.executable).parent / "armrobot"
     for _ in range(REPEAT):
         with tempfile.TemporaryDirectory() as out:
             before = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
-            subprocess.run([str(exe), "verify", "--robot", robot, "--jobs", "2", "--out", out, "--force"],
-                           check=True, capture_output=True)
+            done = subprocess.run([str(exe), "verify", "--robot", robot, "--jobs", "2", "--out", out, "--force"],
+                                  check=True, capture_output=True, text=True)
             runs.append(time.perf_counter() - t0)
             after = resource.getrusage(resource.RUSAGE_CHILDREN)
             cpu.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
         peak = max(peak, after.ru_maxrss / 1024)
-    return {"wall_s": statistics.median(runs), "cpu_s": statistics.median(cpu), "peak_mib": peak, "runs": len(runs)}
+        for line in done.stderr.splitlines():  # armrobot.progress's lines: "verify: 96 trials in 4.1 s"
+            if line.startswith("verify: ") and line.endswith(" s") and " in " in line:
+                what, seconds = line[len("verify: "):-2].rsplit(" in ", 1)
+                stages.setdefault("trials" if what.endswith(" trials") else what, []).append(float(seconds))
+    return {"wall_s": statistics.median(runs), "cpu_s": statistics.median(cpu), "peak_mib": peak, "runs": len(runs),
+            "stages_s": {k: statistics.median(v) for k, v in stages.items()}}
 
 
 def _reference_4link(span: float) -> tuple[np.ndarray, np.ndarray, Plant]:
@@ -205,12 +256,10 @@ def reduced_matched(reference: list[float], span: float = 1.0, tolerance: float 
     for h in (1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2):
         runs = []
         for _ in range(REPEAT):
-            fast = ReducedStepper(reduced, h)
-            fast.set_state(q0, v0)
             t0 = time.perf_counter()
-            fast.advance(span)
+            motion = reduced_forward(reduced, np.array([0.0, span]), {}, q0, v0, h)  # the C loop
             runs.append((time.perf_counter() - t0) * 1e3)
-        error = float(np.abs(fast.state()[0][motors] - np.array(reference)).max())
+        error = float(np.abs(motion.q[-1][motors] - np.array(reference)).max())
         if error <= tolerance:
             best = {"step_s": h, "error_rad": error, "ms_per_s": statistics.median(runs)}
     return best or {"step_s": None}
@@ -263,6 +312,10 @@ def _cpu() -> str:
         return platform.processor() or platform.machine()
 
 
+def _verdict(ok: bool) -> str:
+    return "met" if ok else "MISSED"
+
+
 def main() -> None:
     results = {"machine": f"{_cpu()}, {platform.system()} {platform.release()}, cores: {os.cpu_count()}, "
                           f"load average {os.getloadavg()[0]:.1f} at the start",
@@ -273,15 +326,29 @@ def main() -> None:
         results[key] = {}
         if kind == "full":
             results["in_process_3d_us"] = {}
+        else:
+            results["reduced_python_us"] = {}
         for name in MODELS:
             us = in_process(name, kind=kind)
             results[key][name] = us
-            spatial = ""
             if kind == "full":  # the same plant with every loop closed in 3-D, measured right after
                 us3 = results["in_process_3d_us"][name] = in_process(name, planar=False)
-                spatial = f"  (3-D closures {us3:6.1f} µs/step, planar / 3-D {us / us3:4.2f})"
-            print(f"in process  {kind:7s} {name:22s} {us:8.1f} µs/step  {1e3 / us:6.1f}× real time"
-                  + (f"  (target {TARGET_US[name]})" if kind == "full" else "  (target 10)") + spatial)
+                extra = f"  (target {TARGET_US[name]}; 3-D closures {us3:6.1f} µs/step, planar / 3-D {us / us3:4.2f})"
+            else:  # the Python reference of the same steps, right after
+                py = results["reduced_python_us"][name] = in_process(name, kind="reduced-python")
+                extra = (f"  (target {TARGET_REDUCED_US:g}, {_verdict(us <= TARGET_REDUCED_US)}; the Python reference "
+                         f"{py:6.1f} µs/step, C {py / us:5.0f}× faster)")
+            print(f"in process  {kind:7s} {name:22s} {us:8.2f} µs/step  {1e3 / us:8.0f}× real time" + extra)
+    results["api_ms"] = {}
+    for name in MODELS:
+        arm = "+arm" in name
+        r = results["api_ms"][name] = {"reduced": api_runs(name), "full": api_runs(name, 1.0, "full", 1)}
+        for what in ("inverse", "forward"):
+            ours, full = r["reduced"][what], r["full"][what] * 10
+            target = TARGET_API_MS[what][arm]
+            print(f"armrobot.{what:7s} {name:22s} 10 s at 1 kHz: {ours:8.1f} ms (target {target}, "
+                  f"{_verdict(ours <= target)}); the full closed chain {full / 1e3:7.2f} s per 10 s (1 s measured), "
+                  f"{full / ours:6.0f}× longer")
     if "--in-process" in sys.argv[1:]:
         return
     with tempfile.TemporaryDirectory() as folder:
@@ -296,13 +363,16 @@ def main() -> None:
                 results[key][name] = r
                 base = results["in_process_us" if kind == "full" else "reduced_in_process_us"][name]
                 share = (r["1ms"] - r["1ms_no_outputs"]) / r["1ms"]
-                print(f"FMU fmpy    {kind:7s} {name:22s} 1 ms {r['1ms']:8.1f} µs/step ({1e3 / r['1ms']:5.1f}× real "
-                      f"time, {r['1ms'] / base:4.2f}× in process, outputs {100 * share:3.0f} %), 10 ms "
-                      f"{r['10ms']:8.1f} µs per 1 ms ({1e3 / r['10ms']:5.1f}× real time)")
-                if "1ms_kernel_off" in r:
-                    off = r["1ms_kernel_off"]
-                    print(f"            {'':7s} {'':22s} 1 ms with the native kernel off (all in Python) {off:8.1f} "
-                          f"µs/step; the kernel is {off / r['1ms']:5.1f}× faster")
+                over = r["1ms"] / floor
+                aim = (f" (target {TARGET_OVER_FLOOR['+arm' in name]:g}, "
+                       f"{_verdict(over <= TARGET_OVER_FLOOR['+arm' in name])})" if kind == "reduced" else "")
+                print(f"FMU fmpy    {kind:7s} {name:22s} 1 ms {r['1ms']:8.1f} µs/step ({1e3 / r['1ms']:6.1f}× real "
+                      f"time, {over:4.2f}× the floor{aim}, {r['1ms'] / base:5.1f}× in process, outputs "
+                      f"{100 * share:3.0f} %), 10 ms {r['10ms']:8.1f} µs per 1 ms ({1e3 / r['10ms']:6.1f}× real time)")
+                if "1ms_python_hosted" in r:
+                    hosted = r["1ms_python_hosted"]
+                    print(f"            {'':7s} {'':22s} 1 ms, the Python-hosted FMU of the same plant {hosted:8.1f} "
+                          f"µs/step; the standalone FMU is {hosted / r['1ms']:5.1f}× faster")
     acc = accuracy_ours()
     results["accuracy_ours_1ms_rad"] = acc["error_rad"]
     results["accuracy_reduced_1ms_rad"] = acc["reduced_error_rad"]
@@ -330,8 +400,10 @@ def main() -> None:
     for robot in ("own", "kinarm-exo"):
         v = verify(robot)
         results["verify"][robot] = v
-        print(f"verify --robot {robot:10s} --jobs 2, 96 trials: {v['wall_s']:6.1f} s wall, {v['cpu_s']:6.1f} s CPU, "
-              f"peak {v['peak_mib']:6.0f} MiB (median of {v['runs']})")
+        stages = ", ".join(f"{k} {t:.1f} s" for k, t in v["stages_s"].items())
+        print(f"verify --robot {robot:10s} --jobs 2, 96 trials: {v['wall_s']:6.1f} s wall (target 5, "
+              f"{_verdict(v['wall_s'] <= 5)}), {v['cpu_s']:6.1f} s CPU, peak {v['peak_mib']:6.0f} MiB (median of "
+              f"{v['runs']}); stages: {stages}")
     out = Path("out/bench.json")
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps(results, indent=2))

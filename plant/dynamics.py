@@ -29,6 +29,8 @@ from armrobot.models.rules import tree_path
 from .stepping import SteppingPlant, equal_steps, weld_wrench_of
 from .system import Plant, shown_in
 
+Progress = Callable[[int, int], None]  # progress(done, total) of a long loop, e.g. armrobot.progress.meter's
+
 
 @dataclass
 class Motion:
@@ -145,13 +147,14 @@ def inverse_dynamics_with_multipliers(plant: Plant, q: np.ndarray, v: np.ndarray
 
 def prescribed_motion(plant: Plant, times: np.ndarray, values: dict[str, np.ndarray],
                       rates: dict[str, np.ndarray] | None = None, accelerations: dict[str, np.ndarray] | None = None,
-                      cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> Motion:
+                      cutoff_hz: float = DEFAULT_CUTOFF_HZ, progress: Progress | None = None) -> Motion:
     """Full, loop-consistent motion from prescribed coordinate time series (rad or m).
 
     Rates and accelerations that are given are used as they are. Without rates,
     rates and accelerations come from the smoothing spline of the values (and the
     smoothed values are used, so that the three stay consistent); with rates but no
-    accelerations, the accelerations come from the spline of the rates.
+    accelerations, the accelerations come from the spline of the rates. `progress(done, total)`
+    hears of every sample assembled.
     """
     names = list(values)
     assembler = Assembler(plant, names)
@@ -166,6 +169,8 @@ def prescribed_motion(plant: Plant, times: np.ndarray, values: dict[str, np.ndar
         a[i] = assembler.accelerations(q[i], v[i], Pdd[i])
         # Continuation: a first-order prediction of the next sample is the next initial guess.
         guess = q[i] + v[i] * (times[i + 1] - times[i]) if i + 1 < N else None
+        if progress is not None:
+            progress(i + 1, N)
     check_ranges(plant, times, q, "prescribed motion")
     return Motion(times, q, v, a)
 
@@ -219,22 +224,27 @@ class MixedResult:
 def mixed_dynamics(plant: Plant, times: np.ndarray, values: dict[str, np.ndarray],
                    rates: dict[str, np.ndarray] | None = None, accelerations: dict[str, np.ndarray] | None = None,
                    loads: dict[str, np.ndarray] | None = None,
-                   cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> MixedResult:
+                   cutoff_hz: float = DEFAULT_CUTOFF_HZ, progress: Progress | None = None) -> MixedResult:
     """Prescribe coordinates (as many as the DOF) from time series and compute the loads
     needed at exactly those coordinates; `loads` are time series of other actuators
-    (by actuator name), applied as given."""
+    (by actuator name), applied as given. `progress(done, total)` hears of the full plant's
+    samples (assembled, then solved: total twice the samples); the reduced plant's closed form
+    does not call it."""
     if plant.reduced is not None:  # the exact reduced plant was chosen for this plant: closed form, in C
         result = plant.reduced.mixed(np.asarray(times, dtype=float), values, rates, accelerations, loads, cutoff_hz)
         if result is not None:
             return result
-    motion = prescribed_motion(plant, times, values, rates, accelerations, cutoff_hz)
+    N = np.asarray(times).size
+    assembled = None if progress is None else (lambda done, _: progress(done, 2 * N))
+    motion = prescribed_motion(plant, times, values, rates, accelerations, cutoff_hz, assembled)
     names = list(values)
-    N = motion.times.size
     out, mu = np.zeros((N, len(names))), np.zeros((N, len(plant.rows)))
     loads = {k: np.asarray(u, dtype=float) for k, u in (loads or {}).items()}
     for i in range(N):
         plant.set_loads({k: float(u[i]) for k, u in loads.items()})
         out[i], mu[i] = inverse_dynamics_with_multipliers(plant, motion.q[i], motion.v[i], motion.a[i], names)
+        if progress is not None:
+            progress(N + i + 1, 2 * N)
     plant.set_loads({})
     return MixedResult(motion, names, out, loads, mu)
 
@@ -321,18 +331,20 @@ def kinetic_energy(plant: Plant, q: np.ndarray, v: np.ndarray) -> float:
 
 def forward_dynamics(plant: Plant, times: np.ndarray, loads: dict[str, np.ndarray], q0: np.ndarray,
                      v0: np.ndarray, max_step: float = 1e-3,
-                     controller: Callable[[float, np.ndarray, np.ndarray], dict[str, float]] | None = None) -> Motion:
+                     controller: Callable[[float, np.ndarray, np.ndarray], dict[str, float]] | None = None,
+                     progress: Progress | None = None) -> Motion:
     """Integrate from the consistent state (q0, v0) over `times` (s) with actuator load samples.
 
     Loads are interpolated linearly between samples; the integrator takes equal
     steps of at most `max_step` (s); the motion at the sample times comes from
     cubic Hermite interpolation of the steps. A `controller` (t, q, q') -> loads by
     actuator is sampled at the start of every step and held over it (a digital
-    controller at 1 / max_step Hz); its loads add to the sampled ones.
+    controller at 1 / max_step Hz); its loads add to the sampled ones. `progress(done, total)`
+    hears of every step taken in Python (the full plant's; the reduced plant's with a controller).
     """
     times = np.asarray(times, dtype=float)
     if plant.reduced is not None:  # the exact reduced plant was chosen for this plant (it checks the loads)
-        return plant.reduced.forward(times, loads, q0, v0, max_step, controller)
+        return plant.reduced.forward(times, loads, q0, v0, max_step, controller, progress)
     check_loads(times, loads)
     span, t0 = float(times[-1] - times[0]), float(times[0])
     steps = equal_steps(span, max_step)
@@ -365,6 +377,8 @@ def forward_dynamics(plant: Plant, times: np.ndarray, loads: dict[str, np.ndarra
                                 "Newton's iteration did not converge (has the linkage reached a dead centre or left "
                                 "its coordinate ranges?)") from None
         Q[k + 1], V[k + 1] = fast.state()
+        if progress is not None:
+            progress(k + 1, steps)
     t = t0 + h * np.arange(steps + 1)
     plant.recorded = (np.column_stack([t - t0, Q]), np.column_stack([t - t0, V]))
     check_trajectory(plant, t, Q, "forward dynamics")

@@ -148,9 +148,9 @@ class ReducedPlant:
                                   time)
 
     def forward(self, times: np.ndarray, loads: dict[str, np.ndarray], q0: np.ndarray, v0: np.ndarray,
-                max_step: float = 1e-3, controller=None) -> Motion:
+                max_step: float = 1e-3, controller=None, progress=None) -> Motion:
         """:func:`reduced_forward` of this plant (what forward dynamics calls once it is chosen)."""
-        return reduced_forward(self, times, loads, q0, v0, max_step, controller)
+        return reduced_forward(self, times, loads, q0, v0, max_step, controller, progress=progress)
 
     def mixed(self, times: np.ndarray, values: dict[str, np.ndarray], rates=None, accelerations=None, loads=None,
               cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> MixedResult | None:
@@ -255,14 +255,15 @@ def _acceleration_function(terms, forces: ForceMap, ieee: bool = False):
 def reduced_forward(reduced: ReducedPlant, times: np.ndarray, loads: dict[str, np.ndarray], q0: np.ndarray,
                     v0: np.ndarray, max_step: float = 1e-3,
                     controller: Callable[[float, np.ndarray, np.ndarray], dict[str, float]] | None = None,
-                    native: bool = True) -> Motion:
+                    native: bool = True, progress=None) -> Motion:
     """:func:`~armrobot.plant.dynamics.forward_dynamics` on the reduced plant (same arguments and
     result): loads linear between samples, equal RK4 steps of at most `max_step` (s), a
     `controller` sampled at the start of every step and held; the motion at the sample times
     from cubic Hermite interpolation of the steps, mapped to the full coordinates. Every step is
     checked: the first whose state leaves a coordinate's range (or is not finite) is refused,
     naming the coordinate, its value and the step's time (StepRefused). The steps run in C
-    (:mod:`armrobot.plant.c_plant`); `native` False runs them in Python, the reference."""
+    (:mod:`armrobot.plant.c_plant`); `native` False runs them in Python, the reference.
+    `progress(done, total)` hears of the steps taken one by one (with a controller, or in Python)."""
     times = np.asarray(times, dtype=float)
     check_loads(times, loads)
     span = float(times[-1] - times[0])
@@ -286,6 +287,8 @@ def reduced_forward(reduced: ReducedPlant, times: np.ndarray, loads: dict[str, n
             if controller is not None:
                 held = reduced.reduced_loads(controller(float(grid[k]), *reduced.full_state(x)))
             u0, um, u1 = ((float(u[0]) + held[0], float(u[1]) + held[1]) for u in (ends[k], middles[k], ends[k + 1]))
+            if progress is not None:
+                progress(k, steps)
             if c is not None:  # one step in C
                 step, outcome = c.forward(x, h, float(grid[k]), np.array([u0, u1]), np.array([um]))
                 X[k + 1] = step[1]

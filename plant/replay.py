@@ -39,15 +39,16 @@ def _unprefixed(desc, values: dict) -> dict:
 
 def motor_torques(plant: Plant, time: np.ndarray, angles: dict[str, np.ndarray],
                   rates: dict[str, np.ndarray] | None = None, accelerations: dict[str, np.ndarray] | None = None,
-                  cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> tuple[MixedResult, dict[str, np.ndarray]]:
+                  cutoff_hz: float = DEFAULT_CUTOFF_HZ, progress=None) -> tuple[MixedResult, dict[str, np.ndarray]]:
     """Mixed dynamics of recorded robot angles (rad, keyed L1Ang / L2Ang): the result and the
     torques (N·m) by robot actuator (channel convention) plus every robot torque output (e.g.
-    shoulder_torque). On a coupled model the names carry no ``robot.`` prefix here."""
+    shoulder_torque). On a coupled model the names carry no ``robot.`` prefix here. `progress`:
+    as :func:`~armrobot.plant.dynamics.mixed_dynamics` takes it."""
     desc = plant.description
     values = channels.coordinates_from_angles(desc, _prefixed(desc, angles))
     r = channels.coordinate_rates(desc, _prefixed(desc, rates)) if rates else None
     a = channels.coordinate_rates(desc, _prefixed(desc, accelerations)) if accelerations else None
-    result = mixed_dynamics(plant, time, values, r, a, cutoff_hz=cutoff_hz)
+    result = mixed_dynamics(plant, time, values, r, a, cutoff_hz=cutoff_hz, progress=progress)
     by_actuator = dict(zip(_prescribed_actuators(plant, list(values)), result.loads.T))
     out = channels.channel_torques(desc, by_actuator)
     out.update(channels.torque_outputs(desc, by_actuator))
@@ -82,12 +83,13 @@ def trial_start(time: np.ndarray, angles: dict[str, np.ndarray], rates: dict[str
 
 
 def motion_from_torques(plant: Plant, time: np.ndarray, torques: dict[str, np.ndarray],
-                        start: tuple[np.ndarray, np.ndarray]) -> tuple[Motion, dict[str, np.ndarray]]:
+                        start: tuple[np.ndarray, np.ndarray], progress=None) -> tuple[Motion, dict[str, np.ndarray]]:
     """Forward dynamics under channel torques (N·m, by robot actuator, unprefixed) from state
-    `start`; returns the motion and every angle output (rad) at the sample times."""
+    `start`; returns the motion and every angle output (rad) at the sample times. `progress`: as
+    :func:`~armrobot.plant.dynamics.forward_dynamics` takes it."""
     desc = plant.description
     loads = channels.loads_from_channel_torques(desc, _prefixed(desc, torques))
-    motion = forward_dynamics(plant, time, loads, *start)
+    motion = forward_dynamics(plant, time, loads, *start, progress=progress)
     values = {n: motion.q[:, i] for i, n in enumerate(plant.names)}
     names = [o.name for o in desc.outputs if o.kind == "angle"]
     return motion, _unprefixed(desc, channels.angles(desc, values, names))

@@ -273,12 +273,12 @@ def replay(paths: list, plant: str | Path, controller: str, out: str | Path = "o
     files = trial_files(paths, exclude=out)
     if not files:
         raise ArmrobotError(f"no trial files in {', '.join(map(str, paths))}")
-    from tqdm import tqdm
+    from armrobot.progress import bar_of
 
     print(plant_lines(plant)[0])
     jobs = [(str(f), str(plant), controller, kp, kd, ordering) for f in files]
     done = batch.run(replay_job, jobs, processes, dask,
-                     lambda xs: tqdm(xs, total=len(jobs), unit="trial", desc="replay", disable=None), crashed_trial)
+                     bar_of("replay", "trial", len(jobs)), crashed_trial)
     results = [r for r in done if r.error is None]
     failed = [r.error for r in done if r.error is not None]
     batch.require_success(len(results), failed, f"no trial replayed: all {len(failed)} failed; nothing written to {out}")
