@@ -1,8 +1,9 @@
-"""Progress of long runs, on stderr: a bar on a terminal, one line per stage otherwise.
+"""Progress of long runs: a bar on a terminal, one line per stage otherwise.
 
-A log (CI, a batch script, ``2> run.log``) gets no bar redraws, only each stage's line when it
-ends (``verify: 96 trials in 4.1 s``); a terminal gets tqdm's bar while a stage runs and the same
-line after it. Used by the commands; the Python API takes what they pass: a batch (verify,
+A log (CI, a batch script, ``> run.log``) gets no bar redraws, only each stage's line when it
+ends (``verify: 96 trials in 4.1 s``), on stdout with the rest of the command's report; a
+terminal gets tqdm's bar on stderr while a stage runs and the same line after it. stderr keeps
+only warnings and errors, so a failed command's error is its only line there. Used by the commands; the Python API takes what they pass: a batch (verify,
 replay, sweep) a wrapper of the finished jobs (:func:`bar_of`), a single run on the full plant
 (inverse, forward) a ``progress(done, total)`` callback (:func:`meter`).
 """
@@ -26,8 +27,8 @@ def on_terminal() -> bool:
 
 
 def say(line: str) -> None:
-    """One progress line on stderr."""
-    print(line, file=sys.stderr, flush=True)
+    """One progress line (on stdout: see the module's docstring)."""
+    print(line, flush=True)
 
 
 def bar(items: Iterable[T], total: int | None = None, desc: str = "", unit: str = "item") -> Iterator[T]:

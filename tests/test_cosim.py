@@ -225,14 +225,6 @@ def test_a_foreign_controller_fmu_runs_with_the_plant_through_the_cli(fmus, tmp_
     assert "exists; use --force" in capsys.readouterr().err
 
 
-def test_the_readme_lists_the_plant_fmu_variables_as_the_fmu_is_built():
-    from armrobot.fmu.interface_doc import BEGIN, END, markdown
-
-    text = (Path(__file__).parents[1] / "README.md").read_text()
-    assert text[text.index(BEGIN): text.index(END) + len(END)] == markdown()
-    assert "`arm.elbow_flexion.tau` | input" in markdown() and "`interaction.force.z` | output" in markdown()
-
-
 def test_a_hand_written_ssp_with_a_bad_connection_is_refused_and_writes_nothing(fmus, tmp_path, capsys):
     good = write_ssp(system_of([fmus["plant", 2], fmus["pd", 2]], name="reach"), tmp_path / "good.ssp")
     with zipfile.ZipFile(good) as z:

@@ -55,10 +55,10 @@ def test_a_log_gets_one_line_per_stage_and_no_bar(tmp_path, capsys):
     out = tmp_path / "inverse.csv"
     assert cli.main(["inverse", "--model", "kinarm-exo-4link", "--trial", str(trial), "--plant", "full",
                      "--out", str(out)]) == 0
-    err = capsys.readouterr().err
-    assert "\r" not in err and "%|" not in err  # no bar redraws in a log
-    match = LINE.match(err.strip())
-    assert match and match.group(1) == "inverse" and match.group(3) == "samples", err
+    out_, err = capsys.readouterr()
+    assert err == "" and "\r" not in out_ and "%|" not in out_  # no bar redraws in a log; stderr only for errors
+    match = next(filter(None, map(LINE.match, out_.splitlines())), None)
+    assert match and match.group(1) == "inverse" and match.group(3) == "samples", out_
     assert int(match.group(2)) == csvfile.read(out, "right").time.size
 
 
@@ -68,7 +68,7 @@ def test_a_verify_run_says_its_stages(tmp_path, capsys):
     for name in ("cond1_target2_out_rep2.c3d", "cond2_target5_in_rep1.c3d"):
         (trials / name).write_bytes((bundled_dir() / name).read_bytes())
     assert cli.main(["verify", str(trials), "--out", str(tmp_path / "out"), "--no-report"]) == 0
-    lines = capsys.readouterr().err.splitlines()
+    lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("verify")]
     assert LINE.match(lines[0]).group(1, 2, 3) == ("verify", "2", "trials"), lines
     assert re.fullmatch(r"verify: tables and figures in \d+\.\d s", lines[1]), lines
     assert not any("replay report" in line for line in lines)  # --no-report: no such stage
@@ -79,8 +79,8 @@ def test_a_terminal_gets_a_bar_then_the_line(monkeypatch, capsys):
     with progress.meter("inverse: 40 samples", "sample") as report:
         for k in range(1, 41):
             report(k, 40)
-    err = capsys.readouterr().err
+    out, err = capsys.readouterr()
     assert "%|" in err and "/40 [" in err  # tqdm's bar of the 40 (redrawn at most every 0.1 s), cleared at the end
-    assert err.rstrip().splitlines()[-1].startswith("inverse: 40 samples in ")  # then the stage's line
+    assert out.startswith("inverse: 40 samples in ")  # then the stage's line
     assert list(progress.bar(iter(range(3)), 3, "sweep", "run")) == [0, 1, 2]
-    assert capsys.readouterr().err.rstrip().splitlines()[-1].startswith("sweep: 3 runs in ")
+    assert capsys.readouterr().out.startswith("sweep: 3 runs in ")
