@@ -184,7 +184,7 @@ def forward(target: ModelDescription | Plant, time: np.ndarray, torques: Series 
             pre = channels.robot_prefix(desc)
             loads = channels.loads_from_channel_torques(desc, {pre + k: v for k, v in kinarm.items()})
             motion = forward_dynamics(plant, time, loads, *start_state, max_step=max_step,
-                                      controller=closed_loop(plant, _checked_controllers(plant, controllers)),
+                                      controller=closed_loop(plant, list(controllers)),
                                       progress=progress)
             values = {n: motion.q[:, i] for i, n in enumerate(plant.names)}
             angles = channels.angles(desc, values, [o.name for o in desc.outputs if o.kind == "angle"])
@@ -198,21 +198,6 @@ def forward(target: ModelDescription | Plant, time: np.ndarray, torques: Series 
         raise
     outputs.update(angles_from_kinarm({k: outputs[k] for k in ("L1Ang", "L2Ang")}, convention))
     return outputs
-
-
-def _checked_controllers(plant: Plant, controllers: Sequence[Controller]) -> list:
-    """`controllers`, each of whose inputs is checked to be a variable of `plant` before the run
-    (ArmrobotError naming the controller, the variable and close names)."""
-    from armrobot.names import did_you_mean
-    from armrobot.plant.control import variables
-
-    known = variables(plant, plant.default_coordinates(), np.zeros(plant.n))
-    for c in controllers:
-        unknown = [n for n in getattr(c, "inputs", ()) if n not in known]
-        if unknown:
-            raise ArmrobotError(f"forward: controller {type(c).__name__}: input {unknown[0]!r} is not a variable of "
-                                f"{plant.description.label}{did_you_mean(unknown[0], known)}")
-    return list(controllers)
 
 
 def _checked_time(where: str, time) -> np.ndarray:

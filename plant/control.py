@@ -67,6 +67,10 @@ class _Names:
         self.description, self.prefix = desc, pre
         self.torques: dict[str, tuple[str, float]] = {}  # torque variable -> (actuator, load per N·m), as met
 
+    def names(self) -> set[str]:
+        """The names :meth:`variables` gives."""
+        return {n for phi, w_name, *_ in (*self.angles, *self.coordinates) for n in (phi, w_name)}
+
     def variables(self, q: np.ndarray, v: np.ndarray) -> dict[str, float]:
         qs, vs = np.asarray(q, dtype=float).tolist(), np.asarray(v, dtype=float).tolist()
         out: dict[str, float] = {}
@@ -116,6 +120,14 @@ def closed_loop(plant: Plant, controllers: list, actuation: Callable[[dict[str, 
     actuator's gain error); the commands are kept in the returned function's `log`.
     """
     log: list[tuple[float, dict[str, float]]] = []
+    from armrobot.names import did_you_mean
+
+    known = _names(plant).names()
+    for c in controllers:  # before the first step: a misspelt input is a one-line error, not a KeyError mid-run
+        unknown = [n for n in getattr(c, "inputs", ()) if n not in known]
+        if unknown:
+            raise ArmrobotError(f"forward: controller {type(c).__name__}: input {unknown[0]!r} is not a variable of "
+                                f"{plant.description.label}{did_you_mean(unknown[0], known)}")
 
     def step(t: float, q: np.ndarray, v: np.ndarray) -> dict[str, float]:
         values = variables(plant, q, v)
