@@ -52,6 +52,9 @@ H = 1e-3
 REFERENCE_STEP, CONVERGED_STEP, FULL_STEP = 1e-5, 5e-6, 2e-5
 FULL_AGREEMENT = 1e-8  # rad: the reduced reference against the full closed chain
 REPEAT = int(os.environ.get("BENCH_REPEAT", 5))
+# CPU time of this process (one thread): the machine is shared, and wall time would also count
+# its neighbours' work; on an idle machine the two agree
+cpu_clock = time.process_time
 # shoulder, elbow (deg) of the reach's via points, one minimum-jerk move of 1 s between each two
 VIA_DEG = ((0.0, 90.0), (30.0, 65.0), (10.0, 120.0), (0.0, 90.0))
 # the most accurate connect that RK4 at 1 ms keeps stable (the sweep in main() finds it again):
@@ -192,11 +195,11 @@ class MujocoRun:
         """µs per step of mj_step in a Python loop that sets ctrl before each step (nothing read)."""
         self.reset()
         m, d, controls = self.model, self.data, self.controls
-        t0 = time.perf_counter()
+        t0 = cpu_clock()
         for k in range(self.steps):
             d.ctrl[:] = controls[k]
             mujoco.mj_step(m, d)
-        return (time.perf_counter() - t0) / self.steps * 1e6
+        return (cpu_clock() - t0) / self.steps * 1e6
 
     def time_rollout(self) -> float:
         """µs per step of mujoco.rollout (its C loop, one thread), the states of every step written."""
@@ -204,9 +207,9 @@ class MujocoRun:
         spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         state = np.empty(mujoco.mj_stateSize(self.model, spec))
         mujoco.mj_getState(self.model, self.data, state, spec)
-        t0 = time.perf_counter()
+        t0 = cpu_clock()
         mujoco.rollout.rollout(self.model, self.data, state[None], self.controls[None])
-        return (time.perf_counter() - t0) / self.steps * 1e6
+        return (cpu_clock() - t0) / self.steps * 1e6
 
     def rollout_angles(self) -> np.ndarray:
         """L1Ang, L2Ang (rad) after every step, from mujoco.rollout (the same steps as :meth:`run`)."""
@@ -236,18 +239,18 @@ def time_c_stepper(case: Case) -> float:
     ends, middles = (_reduced_series(reduced, case.loads, case.times, at) for at in (grid, grid[:-1] + H / 2))
     x0 = reduced.reduced_state(*case.state)
     use(case.plant, None)
-    t0 = time.perf_counter()
+    t0 = cpu_clock()
     _, outcome = c.forward(x0, H, float(grid[0]), ends, middles)
-    elapsed = time.perf_counter() - t0
+    elapsed = cpu_clock() - t0
     assert outcome.kind == 0, "the reach left a coordinate's range"
     return elapsed / steps * 1e6
 
 
 def time_forward_api(case: Case) -> tuple[float, np.ndarray]:
     """ms per simulated s of ``armrobot.forward`` (the public route: default plant, RK4 at 1 ms), and its angles."""
-    t0 = time.perf_counter()
+    t0 = cpu_clock()
     out = armrobot.forward(case.plant, case.times, case.torques, start=case.start, max_step=H)
-    elapsed = time.perf_counter() - t0
+    elapsed = cpu_clock() - t0
     return elapsed / (case.times[-1] - case.times[0]) * 1e3, np.column_stack([out[k] for k in ANGLE_OUTPUTS])
 
 

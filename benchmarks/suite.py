@@ -19,7 +19,8 @@
   the reduced plant is faster).
 
 Repetitions, medians, ratios printed; JSON written to ``out/bench.json`` (outside git).
-Timing on a shared machine is noisy: medians of REPEAT runs.
+Timing on a shared machine is noisy: medians of REPEAT runs, of CPU time in one process (verify:
+wall and CPU time of all its processes).
 """
 
 from __future__ import annotations
@@ -47,6 +48,9 @@ from armrobot.plant.stepping import SteppingPlant
 from armrobot.plant.system import Plant
 
 REPEAT = int(os.environ.get("BENCH_REPEAT", 3))
+# CPU time of this process (one thread): the machine is shared, and wall time would also count
+# its neighbours' work; on an idle machine the two agree
+cpu_clock = time.process_time
 MODELS = ("kinarm-exo-4link", "kinarm-exo", "kinarm-exo-4link+arm", "kinarm-exo+arm")
 TARGET_US = {"kinarm-exo-4link": 20, "kinarm-exo": 100, "kinarm-exo-4link+arm": 50, "kinarm-exo+arm": 160}
 TARGET_REDUCED_US = 0.5  # a step of the reduced plant in C (in process)
@@ -86,26 +90,26 @@ def in_process(name: str, span: float = 1.0, kind: str = "full", planar: bool = 
         loads = dict(zip((m1, m2), np.array([_torques(x) for x in t]).T))
         runs = []
         for _ in range(REPEAT):
-            t0 = time.perf_counter()
+            t0 = cpu_clock()
             reduced_forward(reduced, t, loads, q0, v0, H)
-            runs.append((time.perf_counter() - t0) / n * 1e6)
+            runs.append((cpu_clock() - t0) / n * 1e6)
         return statistics.median(runs)
     fast = _stepper(plant, "full" if kind == "full" else "reduced", planar=planar)
     runs = []
     for _ in range(REPEAT):
         fast.set_loads({})
         fast.set_state(q0, v0)
-        t0 = time.perf_counter()
+        t0 = cpu_clock()
         for k in range(n):
             a, b = _torques((k + 1) * H)
             fast.set_loads({m1: a, m2: b})
             fast.advance(H, 1)
-        runs.append((time.perf_counter() - t0) / n * 1e6)
+        runs.append((cpu_clock() - t0) / n * 1e6)
     return statistics.median(runs)
 
 
 def api_runs(name: str, span: float = 10.0, plant: str | None = None, repeat: int = REPEAT) -> dict:
-    """Median wall ms of ``armrobot.inverse`` (a reach's angles, `span` s at 1 kHz) and of
+    """Median CPU ms of ``armrobot.inverse`` (a reach's angles, `span` s at 1 kHz) and of
     ``armrobot.forward`` (its torques back), on `name`'s plant `plant` (None: the default, reduced),
     the plant built once beforehand (as a session reuses it)."""
     target = Plant(model(name, passive_moments=name.endswith("+arm")))
@@ -119,11 +123,11 @@ def api_runs(name: str, span: float = 10.0, plant: str | None = None, repeat: in
     armrobot.inverse(target, t[:50], {k: v[:50] for k, v in angles.items()}, plant=plant)  # the plant's first use
     out = {"inverse": [], "forward": []}
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = cpu_clock()
         torques = armrobot.inverse(target, t, angles, plant=plant)
-        t1 = time.perf_counter()
+        t1 = cpu_clock()
         armrobot.forward(target, t, {k: torques[f"{k}_torque"] for k in ("motor1", "motor2")}, plant=plant)
-        t2 = time.perf_counter()
+        t2 = cpu_clock()
         out["inverse"].append((t1 - t0) * 1e3)
         out["forward"].append((t2 - t1) * 1e3)
     return {k: statistics.median(v) for k, v in out.items()}
@@ -131,7 +135,7 @@ def api_runs(name: str, span: float = 10.0, plant: str | None = None, repeat: in
 
 def fmpy_runs(path: Path, comm: float, read: bool = True, span: float = 1.0, inputs: list[str] | None = None,
               values=_torques) -> list[float]:
-    """Wall seconds of REPEAT runs of an FMU (FMI 2.0) in a bare fmpy loop over `span` (s) at
+    """CPU seconds of REPEAT runs of an FMU (FMI 2.0) in a bare fmpy loop over `span` (s) at
     communication step `comm` (s): `values(t)` set on `inputs` (default: the plant's motor
     torques, sinusoidal), one doStep, every output read with `read`."""
     from fmpy import extract, read_model_description
@@ -151,13 +155,13 @@ def fmpy_runs(path: Path, comm: float, read: bool = True, span: float = 1.0, inp
         f.enterInitializationMode()
         f.exitInitializationMode()
         n = int(round(span / comm))
-        t0 = time.perf_counter()
+        t0 = cpu_clock()
         for k in range(n):
             f.setReal(setting, list(values(k * comm)))
             f.doStep(k * comm, comm)
             if read:
                 f.getReal(outputs)
-        runs.append(time.perf_counter() - t0)
+        runs.append(cpu_clock() - t0)
         f.terminate()
         f.freeInstance()
     return runs
@@ -214,7 +218,7 @@ def verify(robot: str) -> dict:
             after = resource.getrusage(resource.RUSAGE_CHILDREN)
             cpu.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
         peak = max(peak, after.ru_maxrss / 1024)
-        for line in done.stderr.splitlines():  # armrobot.progress's lines: "verify: 96 trials in 4.1 s"
+        for line in done.stdout.splitlines():  # armrobot.progress's lines: "verify: 96 trials in 4.1 s"
             if line.startswith("verify: ") and line.endswith(" s") and " in " in line:
                 what, seconds = line[len("verify: "):-2].rsplit(" in ", 1)
                 stages.setdefault("trials" if what.endswith(" trials") else what, []).append(float(seconds))
@@ -248,7 +252,7 @@ def accuracy_ours(span: float = 1.0) -> dict:
 def reduced_matched(reference: list[float], span: float = 1.0, tolerance: float = 1.5e-7) -> dict:
     """The reduced plant's 1 s of the free 4-link at the largest RK4 step (of 1, 2, 5, 10, 20, 50 ms)
     whose motor angles are within `tolerance` (rad) of the converged reference: step, error and
-    wall time (ms per simulated s) — the counterpart of OpenSim at matched accuracy."""
+    CPU time (ms per simulated s) — the counterpart of OpenSim at matched accuracy."""
     q0, v0, plant = _reference_4link(span)
     reduced = ReducedPlant.of(plant)
     motors = [plant.index["shoulder"], plant.index["crank"]]
@@ -256,9 +260,9 @@ def reduced_matched(reference: list[float], span: float = 1.0, tolerance: float 
     for h in (1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2):
         runs = []
         for _ in range(REPEAT):
-            t0 = time.perf_counter()
+            t0 = cpu_clock()
             motion = reduced_forward(reduced, np.array([0.0, span]), {}, q0, v0, h)  # the C loop
-            runs.append((time.perf_counter() - t0) * 1e3)
+            runs.append((cpu_clock() - t0) * 1e3)
         error = float(np.abs(motion.q[-1][motors] - np.array(reference)).max())
         if error <= tolerance:
             best = {"step_s": h, "error_rad": error, "ms_per_s": statistics.median(runs)}
@@ -266,7 +270,7 @@ def reduced_matched(reference: list[float], span: float = 1.0, tolerance: float 
 
 
 def opensim(reference: list[float], span: float = 1.0) -> dict:
-    """Wall time (ms) of 1 s of the free 4-link in OpenSim at the loosest integrator accuracy
+    """CPU time (ms) of 1 s of the free 4-link in OpenSim at the loosest integrator accuracy
     whose motor angles are within 1.5e-7 rad of our converged reference."""
     import opensim as osim
 
@@ -293,9 +297,9 @@ def opensim(reference: list[float], span: float = 1.0) -> dict:
             manager.setIntegratorAccuracy(accuracy)
             state.setTime(0.0)
             manager.initialize(state)
-            t0 = time.perf_counter()
+            t0 = cpu_clock()
             final = manager.integrate(span)
-            runs.append((time.perf_counter() - t0) * 1e3)
+            runs.append((cpu_clock() - t0) * 1e3)
             got = [maps[c].inverse(cs.get(maps[c].name).getValue(final)) for c in ("shoulder", "crank")]
             error = float(np.abs(np.array(got) - np.array(reference)).max())
         out[f"{accuracy:g}"] = {"ms_per_s": statistics.median(runs), "error_rad": error}
