@@ -22,16 +22,11 @@ JSON to out/bench_mujoco.json (outside git). ``--quick``: one repeat, no full-pl
 
 from __future__ import annotations
 
-import json
 import os
-import platform
 import statistics
-import subprocess
 import sys
-import time
 from dataclasses import dataclass, replace
 from functools import cached_property
-from pathlib import Path
 
 import mujoco
 import mujoco.rollout
@@ -47,14 +42,14 @@ from armrobot.plant.reduced_plant import _reduced_series, reduced_forward, use
 from armrobot.plant.replay import ANGLE_OUTPUTS, initial_state
 from armrobot.plant.system import Plant
 
+from common import cpu_clock, machine, write_results
+
 MODEL = "kinarm-exo-4link"
 H = 1e-3
 REFERENCE_STEP, CONVERGED_STEP, FULL_STEP = 1e-5, 5e-6, 2e-5
 FULL_AGREEMENT = 1e-8  # rad: the reduced reference against the full closed chain
 REPEAT = int(os.environ.get("BENCH_REPEAT", 5))
-# CPU time of this process (one thread): the machine is shared, and wall time would also count
-# its neighbours' work; on an idle machine the two agree
-cpu_clock = time.process_time
+
 # shoulder, elbow (deg) of the reach's via points, one minimum-jerk move of 1 s between each two
 VIA_DEG = ((0.0, 90.0), (30.0, 65.0), (10.0, 120.0), (0.0, 90.0))
 # the most accurate connect that RK4 at 1 ms keeps stable (the sweep in main() finds it again):
@@ -254,24 +249,12 @@ def time_forward_api(case: Case) -> tuple[float, np.ndarray]:
     return elapsed / (case.times[-1] - case.times[0]) * 1e3, np.column_stack([out[k] for k in ANGLE_OUTPUTS])
 
 
-def machine() -> str:
-    """lscpu's model name, the cores, the load average and the MuJoCo version."""
-    try:
-        lines = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout.splitlines()
-        name = next(line.split(":", 1)[1].strip() for line in lines if line.startswith("Model name"))
-    except (OSError, subprocess.CalledProcessError, StopIteration):
-        name = platform.processor() or platform.machine()
-    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
-    return (f"{name}, {os.cpu_count()} cores, load average {load} (1, 5, 15 min); Python {platform.python_version()}, "
-            f"MuJoCo {mujoco.__version__}")
-
-
 def main() -> None:
     quick = "--quick" in sys.argv[1:]
     # the sweep's unstable settings make MuJoCo warn; the table says so, and MUJOCO_LOG.TXT stays unwritten
     mujoco.set_mju_user_warning(lambda message: None)
     repeat = 1 if quick else REPEAT
-    results: dict = {"machine": machine(), "repeat": repeat, "step_s": H}
+    results: dict = {"machine": machine(f"MuJoCo {mujoco.__version__}"), "repeat": repeat, "step_s": H}
     print(f"MuJoCo beside armrobot, {MODEL}, 1 ms steps; machine: {results['machine']}; medians of {repeat}")
     case = reach_case()
     span = float(case.times[-1] - case.times[0])
@@ -367,10 +350,7 @@ def main() -> None:
           "impedance capped at 0.9999, so the loop gives by ~ (1 - d)·timeconst²·acceleration; RK4 at 1 ms diverges "
           f"below a time constant of about 0.4 ms. With the load held over each step (ctrl), the hold's error, "
           f"{held:.1e} rad, dominates.")
-    out = Path("out/bench_mujoco.json")
-    out.parent.mkdir(exist_ok=True)
-    out.write_text(json.dumps(results, indent=2))
-    print(f"wrote {out}")
+    write_results("bench_mujoco.json", results)
 
 
 if __name__ == "__main__":

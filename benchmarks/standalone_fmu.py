@@ -16,9 +16,7 @@ instance in one importer process; wall-clock figures, with the process's CPU tim
 
 from __future__ import annotations
 
-import json
 import os
-import platform
 import statistics
 import sys
 import tempfile
@@ -27,7 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests.c_importer drives the importer
 
 from armrobot.fmu import platforms as P  # noqa: E402
-from benchmarks.suite import _cpu  # noqa: E402  (the machine line of make bench)
+from benchmarks.common import machine, verdict, write_results  # noqa: E402
 from armrobot.fmu.builder import build_fmu  # noqa: E402
 from tests import c_importer as C  # noqa: E402
 
@@ -65,13 +63,8 @@ def lifecycle(exe: Path, fmu: C.Unpacked) -> dict:
     return {"ms": wall * 1e3, "cpu_ms": cpu * 1e3}
 
 
-def _verdict(ok: bool) -> str:
-    return "met" if ok else "MISSED"
-
-
 def main() -> None:
-    results = {"machine": f"{_cpu()}, {platform.system()} {platform.release()}, cores: {os.cpu_count()}, "
-                          f"load average {os.getloadavg()[0]:.1f} at the start", "repeat": REPEAT, "span_s": SPAN}
+    results = {"machine": machine(), "repeat": REPEAT, "span_s": SPAN}
     print(f"machine: {results['machine']}; medians of {REPEAT} runs of {SPAN:g} s at {H * 1e3:g} ms, "
           "in the C importer (no Python)")
     with tempfile.TemporaryDirectory() as tmp:
@@ -95,20 +88,17 @@ def main() -> None:
                                                env={"PATH": "/usr/bin:/bin"})
                 target = TARGET_RTF[arm]
                 print(f"{model:22s} FMI {fmi}: {r['rtf']:7.0f}x real time ({r['us_per_step']:6.2f} µs/step; CPU time "
-                      f"{r['rtf_cpu']:7.0f}x), target {target:g}x {_verdict(r['rtf'] >= target)}; instantiate..free "
+                      f"{r['rtf_cpu']:7.0f}x), target {target:g}x {verdict(r['rtf'] >= target)}; instantiate..free "
                       f"{r['lifecycle']['ms']:6.3f} ms (target {TARGET_LIFECYCLE_MS:g}, "
-                      f"{_verdict(r['lifecycle']['ms'] <= TARGET_LIFECYCLE_MS)}); archive, all platforms "
-                      f"{size:5.2f} MB (target {TARGET_ARCHIVE_MB:g}, {_verdict(size <= TARGET_ARCHIVE_MB)})")
+                      f"{verdict(r['lifecycle']['ms'] <= TARGET_LIFECYCLE_MS)}); archive, all platforms "
+                      f"{size:5.2f} MB (target {TARGET_ARCHIVE_MB:g}, {verdict(size <= TARGET_ARCHIVE_MB)})")
                 if "python_hosted" in r:
                     h = r["python_hosted"]
                     print(f"{'':22s}        the Python-hosted FMU of the same plant: {h['rtf']:7.0f}x real time "
                           f"({h['us_per_step']:6.2f} µs/step); standalone / hosted speed {r['rtf'] / h['rtf']:5.1f}")
                 if r["python_modules"]:
                     print(f"{'':22s}        WARNING: {r['python_modules']} Python libraries were mapped")
-    out = Path("out/bench_standalone.json")
-    out.parent.mkdir(exist_ok=True)
-    out.write_text(json.dumps(results, indent=2))
-    print(f"wrote {out}")
+    write_results("bench_standalone.json", results)
 
 
 if __name__ == "__main__":

@@ -25,10 +25,8 @@ wall and CPU time of all its processes).
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import platform
 import resource
 import statistics
 import subprocess
@@ -47,10 +45,10 @@ from armrobot.plant.replay import initial_state
 from armrobot.plant.stepping import SteppingPlant
 from armrobot.plant.system import Plant
 
+from common import cpu_clock, machine, verdict, write_results
+
 REPEAT = int(os.environ.get("BENCH_REPEAT", 3))
-# CPU time of this process (one thread): the machine is shared, and wall time would also count
-# its neighbours' work; on an idle machine the two agree
-cpu_clock = time.process_time
+
 MODELS = ("kinarm-exo-4link", "kinarm-exo", "kinarm-exo-4link+arm", "kinarm-exo+arm")
 TARGET_US = {"kinarm-exo-4link": 20, "kinarm-exo": 100, "kinarm-exo-4link+arm": 50, "kinarm-exo+arm": 160}
 TARGET_REDUCED_US = 0.5  # a step of the reduced plant in C (in process)
@@ -307,23 +305,8 @@ def opensim(reference: list[float], span: float = 1.0) -> dict:
     return {"by_accuracy": out, "matched_accuracy": matched[0] if matched else None}
 
 
-def _cpu() -> str:
-    """The processor's model name (Linux), else what platform knows."""
-    try:
-        return next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                    if line.startswith("model name"))
-    except (OSError, StopIteration):
-        return platform.processor() or platform.machine()
-
-
-def _verdict(ok: bool) -> str:
-    return "met" if ok else "MISSED"
-
-
 def main() -> None:
-    results = {"machine": f"{_cpu()}, {platform.system()} {platform.release()}, cores: {os.cpu_count()}, "
-                          f"load average {os.getloadavg()[0]:.1f} at the start",
-               "python": sys.version.split()[0], "repeat": REPEAT}
+    results = {"machine": machine(), "repeat": REPEAT}
     print(f"machine: {results['machine']}; medians of {REPEAT}")
     for kind in PLANTS:
         key = "in_process_us" if kind == "full" else "reduced_in_process_us"
@@ -340,7 +323,7 @@ def main() -> None:
                 extra = f"  (target {TARGET_US[name]}; 3-D closures {us3:6.1f} µs/step, planar / 3-D {us / us3:4.2f})"
             else:  # the Python reference of the same steps, right after
                 py = results["reduced_python_us"][name] = in_process(name, kind="reduced-python")
-                extra = (f"  (target {TARGET_REDUCED_US:g}, {_verdict(us <= TARGET_REDUCED_US)}; the Python reference "
+                extra = (f"  (target {TARGET_REDUCED_US:g}, {verdict(us <= TARGET_REDUCED_US)}; the Python reference "
                          f"{py:6.1f} µs/step, C {py / us:5.0f}× faster)")
             print(f"in process  {kind:7s} {name:22s} {us:8.2f} µs/step  {1e3 / us:8.0f}× real time" + extra)
     results["api_ms"] = {}
@@ -351,7 +334,7 @@ def main() -> None:
             ours, full = r["reduced"][what], r["full"][what] * 10
             target = TARGET_API_MS[what][arm]
             print(f"armrobot.{what:7s} {name:22s} 10 s at 1 kHz: {ours:8.1f} ms (target {target}, "
-                  f"{_verdict(ours <= target)}); the full closed chain {full / 1e3:7.2f} s per 10 s (1 s measured), "
+                  f"{verdict(ours <= target)}); the full closed chain {full / 1e3:7.2f} s per 10 s (1 s measured), "
                   f"{full / ours:6.0f}× longer")
     if "--in-process" in sys.argv[1:]:
         return
@@ -369,7 +352,7 @@ def main() -> None:
                 share = (r["1ms"] - r["1ms_no_outputs"]) / r["1ms"]
                 over = r["1ms"] / floor
                 aim = (f" (target {TARGET_OVER_FLOOR['+arm' in name]:g}, "
-                       f"{_verdict(over <= TARGET_OVER_FLOOR['+arm' in name])})" if kind == "reduced" else "")
+                       f"{verdict(over <= TARGET_OVER_FLOOR['+arm' in name])})" if kind == "reduced" else "")
                 print(f"FMU fmpy    {kind:7s} {name:22s} 1 ms {r['1ms']:8.1f} µs/step ({1e3 / r['1ms']:6.1f}× real "
                       f"time, {over:4.2f}× the floor{aim}, {r['1ms'] / base:5.1f}× in process, outputs "
                       f"{100 * share:3.0f} %), 10 ms {r['10ms']:8.1f} µs per 1 ms ({1e3 / r['10ms']:6.1f}× real time)")
@@ -406,12 +389,9 @@ def main() -> None:
         results["verify"][robot] = v
         stages = ", ".join(f"{k} {t:.1f} s" for k, t in v["stages_s"].items())
         print(f"verify --robot {robot:10s} --jobs 2, 96 trials: {v['wall_s']:6.1f} s wall (target 5, "
-              f"{_verdict(v['wall_s'] <= 5)}), {v['cpu_s']:6.1f} s CPU, peak {v['peak_mib']:6.0f} MiB (median of "
+              f"{verdict(v['wall_s'] <= 5)}), {v['cpu_s']:6.1f} s CPU, peak {v['peak_mib']:6.0f} MiB (median of "
               f"{v['runs']}); stages: {stages}")
-    out = Path("out/bench.json")
-    out.parent.mkdir(exist_ok=True)
-    out.write_text(json.dumps(results, indent=2))
-    print(f"wrote {out}")
+    write_results("bench.json", results)
 
 
 if __name__ == "__main__":
