@@ -40,8 +40,10 @@ run-fmu: venv
 	$(BIN)/armrobot verify --via-fmu --jobs 2 --out out/verify-via-fmu --force
 
 # Before pytest, so that pytest's summary stays the last line of `make test`.
+# One pytest worker per core (pytest-xdist), each test file on one worker so that its module
+# fixtures (built FMUs, compiled importers) are made once.
 test: test-venv docs smoke-wheel
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
 # The documentation site (Sphinx + MyST: docs/*.md, the API and command-line reference generated
 # from the docstrings and the argument parser) into build/docs/html (not committed); any warning
