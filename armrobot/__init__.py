@@ -6,7 +6,8 @@ exports) wrap. Trials and channel conventions live in :mod:`armrobot.data`.
 
 The Python API is this package's own namespace (defined in :mod:`armrobot.api`):
 :func:`model`, :func:`model_names`, :class:`Subject`, :class:`Plant`, :func:`audit`,
-:func:`inverse`, :func:`forward`, :func:`verify`, :func:`build_fmu` and the
+:func:`inverse`, :func:`forward`, :func:`verify`, :func:`build_fmu`, the trial readers
+:func:`read_trial` (a .c3d, .csv, .mot or .sto into a :class:`Trial`) and :func:`recorded_angles`, and the
 controller protocol :class:`Controller` (with :class:`PositionController`,
 :class:`Reference`), and co-simulation: :func:`build_controller_fmu`, :func:`system_of`,
 :func:`system_with`, :class:`System`, :class:`ComponentSpec`, :func:`cosimulate`,
@@ -22,7 +23,7 @@ __version__ = "0.1.0"
 # The API is loaded on first use: `import armrobot.errors` (done by every module, and by
 # the runtime inside each FMU) stays free of Exudyn, SciPy and Dask.
 _API = ("model", "model_names", "Subject", "ModelDescription", "Plant", "audit", "DofAudit", "inverse", "forward",
-        "verify", "Verification", "bundled_trials", "build_fmu", "Controller", "PositionController", "Reference",
+        "verify", "Verification", "bundled_trials", "read_trial", "Trial", "recorded_angles", "build_fmu", "Controller", "PositionController", "Reference",
         "build_controller_fmu", "system_of", "system_with", "System", "ComponentSpec", "cosimulate",
         "cosimulate_ssp", "write_ssp", "open_ssp", "view")
 __all__ = list(_API)

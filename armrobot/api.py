@@ -47,7 +47,8 @@ from armrobot.cosim.ssp import open_ssp, write_ssp
 from armrobot.cosim.system import ComponentSpec, System
 from armrobot.cosim.wiring import system_of, system_with
 from armrobot.data.conventions import ANGLE_KEYS, TORQUE_KEYS, angles_from_kinarm, angles_to_kinarm, torques_from_kinarm, torques_to_kinarm
-from armrobot.data.trial import Trial, check_sampling, checked_point, checked_series
+from armrobot.data.files import read_trial
+from armrobot.data.trial import Trial, check_sampling, checked_point, checked_series, recorded_angles
 from armrobot.errors import ArmrobotError, TrialError
 from armrobot.fmu.builder import build_fmu
 from armrobot.fmu.controllers import build_controller_fmu
@@ -64,7 +65,7 @@ from armrobot.plant.replay import coupled_outputs, initial_state, motion_from_to
 from armrobot.plant.system import Plant
 
 __all__ = ["model", "model_names", "Subject", "ModelDescription", "Plant", "audit", "DofAudit", "inverse", "forward",
-           "verify", "Verification", "bundled_trials", "build_fmu", "Controller", "PositionController", "Reference",
+           "verify", "Verification", "bundled_trials", "read_trial", "Trial", "recorded_angles", "build_fmu", "Controller", "PositionController", "Reference",
            # co-simulation (armrobot.cosim): systems of FMUs and Python controllers wired by name, SSP files
            "build_controller_fmu", "system_of", "system_with", "System", "ComponentSpec", "cosimulate", "cosimulate_ssp",
            "write_ssp", "open_ssp",

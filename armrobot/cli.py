@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armrobot.errors import ArmrobotError, AssemblyError, DescriptionError, check_out_folder, make_folder
+from armrobot.errors import ArmrobotError, AssemblyError, DescriptionError, check_out_folder, check_output_file, make_folder
 
 SIDES = ("right", "left")
 USER_HELP = """\
@@ -134,6 +134,7 @@ def cmd_inverse(args) -> int:
     from armrobot.data.trial import recorded_angles
     from armrobot.progress import meter
 
+    check_output_file(args.out, args.force)  # before the work, not after it
     desc = _model(args)
     trial = read_trial(args.trial, args.side)  # by suffix, as verify reads it
     with _naming(args.trial), meter(f"inverse: {trial.time.size} samples", "sample") as progress:
@@ -152,6 +153,7 @@ def cmd_forward(args) -> int:
     from armrobot.plant.replay import trial_start
     from armrobot.progress import meter
 
+    check_output_file(args.out, args.force)  # before the work, not after it
     desc = _model(args)
     table = csvfile.read(args.torques, args.side)
     torques = {k: table.get(f"{k}_torque") for k in ("motor1", "motor2")}
@@ -678,9 +680,16 @@ def _version() -> str:
     return f"armrobot {armrobot.__version__} (Python {platform.python_version()})"
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser whose errors are one line, as every other error of the command is."""
+
+    def error(self, message: str):
+        self.exit(2, f"armrobot: error: {self.prog}: {message} (`{self.prog} --help` lists the options)\n")
+
+
 def parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    p = argparse.ArgumentParser(prog="armrobot", description=USER_HELP, epilog=USER_EPILOG,
+    p = _Parser(prog="armrobot", description=USER_HELP, epilog=USER_EPILOG,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=_version())
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND", title="commands")
@@ -764,7 +773,7 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("sweep", help="the verification pipeline over a grid of parameter sets; one table")
     s.add_argument("spec", type=Path, help='sweep file (JSON): {"trials": [...], "conditions": [...], "grid": '
                                            '{"robot.L1": [...], "subject.height": [...], '
-                                           '"friction.motor1.viscous": [...]}} (README: Parameter sweeps)')
+                                           '"friction.motor1.viscous": [...]}} (docs: verification, Parameter sweeps)')
     _batch_options(s)
     s.add_argument("--out", default="out/sweep", help="folder for sweep.csv")
     s.add_argument("--force", action="store_true", help="overwrite an earlier sweep.csv in --out")

@@ -167,6 +167,14 @@ def check_folder(folder: Path, output: str | Path | None = None) -> None:
         raise OutputError(f"{output}: cannot write: no permission to create folders in {existing}")
 
 
+def check_output_file(path: str | Path, force: bool) -> None:
+    """Refuse, before any work, an output file that would be refused after it: an existing one
+    without `force` (:func:`refuse_overwrite`), or one whose folder cannot be made."""
+    path = Path(path)
+    refuse_overwrite(path, force)
+    check_folder(path.parent, path)
+
+
 def check_out_folder(out: Path) -> None:
     """Refuse, before any work and without creating anything, a batch command's ``--out`` folder
     `out` that cannot be one: a file at `out` itself, or what :func:`check_folder` refuses."""

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from armrobot.errors import ArmrobotError
+from armrobot.progress import on_terminal
 
 
 @dataclass(frozen=True)
@@ -113,7 +114,8 @@ def _identity(command: tuple[str, ...]) -> str:
     """The compiler's version text (part of the cache key)."""
     probe = [*command[:4], "--version"] if "ziglang" in command else [*command, "--version"]
     done = subprocess.run(probe, capture_output=True, text=True)
-    return done.stdout + done.stderr
+    # clang's InstalledDir is where this venv keeps it: the same compiler in another venv is the same
+    return "".join(line for line in (done.stdout + done.stderr).splitlines(True) if not line.startswith("InstalledDir:"))
 
 
 def compile_library(p: Platform, sources: list[Path], includes: list[Path], name: str,
@@ -127,7 +129,9 @@ def compile_library(p: Platform, sources: list[Path], includes: list[Path], name
                                 else ["-Wl,-install_name,@rpath/armrobot.dylib"] if p.suffix == ".dylib" else [])
     flags = FLAGS + [f"-I{i}" for i in includes]
     key = hashlib.sha256()  # of what the binary is made of: not of where the files lie
-    for part in (p.name, " ".join(command[:1] + command[2:]), _identity(tuple(command)), " ".join(FLAGS + link)):
+    # the compiler by what it is, not by which Python runs it: a fresh venv's Zig is the same Zig
+    compiler = ["zig", *command[3:]] if "ziglang" in command else command
+    for part in (p.name, " ".join(compiler), _identity(tuple(command)), " ".join(FLAGS + link)):
         key.update(part.encode() + b"\0")
     for s in sources:
         key.update(s.name.encode() + b"\0" + s.read_bytes() + b"\0")
@@ -138,6 +142,9 @@ def compile_library(p: Platform, sources: list[Path], includes: list[Path], name
     cached = cache / f"{key.hexdigest()[:32]}{p.suffix}" if cache else None
     if cached is not None and cached.is_file():
         return cached.read_bytes()
+    if "ziglang" in command and on_terminal():  # a first cross-build (Zig builds its C runtime too) takes minutes
+        print(f"build-fmu: compiling {name} for {p.name} with Zig's C compiler (a platform's first build takes "
+              "minutes, later ones come from the cache; --platforms host skips it) …", file=sys.stderr, flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / f"{name}{p.suffix}"
         done = subprocess.run(command + flags + [str(s) for s in sources] + link + ["-o", str(out)],
