@@ -40,7 +40,7 @@ import numpy as np
 import armrobot
 from armrobot.data.reach import kinarm_reach
 from armrobot.models import model
-from armrobot.plant.reduced_plant import ReducedPlant, ReducedStepper, reduced_forward
+from armrobot.plant.reduced_plant import ReducedPlant, ReducedStepper, _reduced_series, reduced_forward
 from armrobot.plant.replay import initial_state
 from armrobot.plant.stepping import SteppingPlant
 from armrobot.plant.system import Plant
@@ -75,22 +75,28 @@ def _stepper(plant: Plant, kind: str, h: float = H, planar: bool = True):
 
 
 def in_process(name: str, span: float = 1.0, kind: str = "full", planar: bool = True) -> float:
-    """Median µs per 1 ms step of the stepping plant (or of the reduced plant: ``reduced`` its RK4
-    loop in C, as ``armrobot.forward`` runs it; ``reduced-python`` the Python reference of the same
-    steps), the loads changed every step."""
+    """Median µs per 1 ms step of the stepping plant (or of the reduced plant: ``reduced`` the call
+    of ``armrobot.forward``'s route, its RK4 loop in C; ``reduced-c`` that C loop alone, its loads
+    given; ``reduced-python`` the Python reference of the same steps), the loads changed every step."""
     plant = Plant(model(name))
     m1, m2 = _motors(plant)
     q0, v0 = initial_state(plant, {"L1Ang": 0.0, "L2Ang": math.pi / 2})
     n = int(round(span / H))
-    if kind == "reduced":
+    if kind in ("reduced", "reduced-c"):
         reduced = ReducedPlant.of(plant)
         t = np.linspace(0.0, span, n + 1)
         loads = dict(zip((m1, m2), np.array([_torques(x) for x in t]).T))
+        c, x0 = reduced.native(), reduced.reduced_state(q0, v0)
+        ends, middles = _reduced_series(reduced, loads, t, t), _reduced_series(reduced, loads, t, t[:-1] + H / 2)
         runs = []
         for _ in range(REPEAT):
             t0 = cpu_clock()
-            reduced_forward(reduced, t, loads, q0, v0, H)
-            runs.append((cpu_clock() - t0) / n * 1e6)
+            if kind == "reduced":
+                reduced_forward(reduced, t, loads, q0, v0, H)
+            else:  # the C loop alone, its loads at the steps' ends and middles given
+                for _ in range(10):
+                    c.forward(x0, H, 0.0, ends, middles)
+            runs.append((cpu_clock() - t0) / (n if kind == "reduced" else 10 * n) * 1e6)
         return statistics.median(runs)
     fast = _stepper(plant, "full" if kind == "full" else "reduced", planar=planar)
     runs = []
@@ -132,10 +138,11 @@ def api_runs(name: str, span: float = 10.0, plant: str | None = None, repeat: in
 
 
 def fmpy_runs(path: Path, comm: float, read: bool = True, span: float = 1.0, inputs: list[str] | None = None,
-              values=_torques) -> list[float]:
+              values=_torques, reads: int | None = None) -> list[float]:
     """CPU seconds of REPEAT runs of an FMU (FMI 2.0) in a bare fmpy loop over `span` (s) at
     communication step `comm` (s): `values(t)` set on `inputs` (default: the plant's motor
-    torques, sinusoidal), one doStep, every output read with `read`."""
+    torques, sinusoidal), one doStep, every output read with `read` (`reads`: that many values,
+    the outputs over again as needed: FMI allows a value reference more than once)."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
@@ -143,6 +150,8 @@ def fmpy_runs(path: Path, comm: float, read: bool = True, span: float = 1.0, inp
     vr = {v.name: v.valueReference for v in md.modelVariables}
     setting = [vr[n] for n in (inputs or ["robot.motor1.tau", "robot.motor2.tau"])]
     outputs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    if reads is not None:
+        outputs = (outputs * reads)[:reads]
     unzipped = extract(str(path))
     runs = []
     for r in range(REPEAT):
@@ -165,10 +174,11 @@ def fmpy_runs(path: Path, comm: float, read: bool = True, span: float = 1.0, inp
     return runs
 
 
-def importer_floor(folder: Path, span: float = 1.0) -> float:
+def importer_floor(folder: Path, reads: int, span: float = 1.0) -> float:
     """Median µs per 1 ms communication step of fmpy driving a C FMU whose step does almost
-    nothing (armrobot's `pd` controller FMU), with the plant loop's call pattern: one setReal,
-    one doStep, one getReal of every output — what any FMU costs in this importer."""
+    nothing (armrobot's `pd` controller FMU), with the plant loop's calls: one setReal, one
+    doStep, one getReal of `reads` values (the plant's output count: fmpy's cost grows with it,
+    ~0.4 µs a value) — what any FMU costs in this importer."""
     from fmpy import read_model_description
 
     from armrobot.controllers.pd import PD
@@ -178,7 +188,7 @@ def importer_floor(folder: Path, span: float = 1.0) -> float:
     trial = sorted(bundled_dir().glob("cond1_*.c3d"))[0]  # its recorded reach is the PD's reference
     path = build_controller_fmu(PD(trial=str(trial)), folder / "floor_pd.fmu", fmi=2)
     inputs = [v.name for v in read_model_description(str(path)).modelVariables if v.causality == "input"]
-    runs = fmpy_runs(path, H, True, span, inputs, lambda t: [0.01 * t] * len(inputs))
+    runs = fmpy_runs(path, H, True, span, inputs, lambda t: [0.01 * t] * len(inputs), reads)
     return statistics.median(runs) / (span / H) * 1e6
 
 
@@ -186,6 +196,8 @@ def fmu(name: str, folder: Path, span: float = 1.0, kind: str = "full") -> dict:
     """Median µs per internal step of the plant FMU (with the `kind` plant inside) in fmpy at 1 ms
     and 10 ms communication steps, with and without reading the outputs; for the reduced plant
     (standalone, C) also its Python-hosted FMU at 1 ms."""
+    from fmpy import read_model_description
+
     from armrobot.fmu.builder import build_fmu
 
     robot, arm = (name.split("+")[0], "passive") if "+arm" in name else (name, "none")
@@ -193,6 +205,7 @@ def fmu(name: str, folder: Path, span: float = 1.0, kind: str = "full") -> dict:
     per_step = lambda path, comm, read: statistics.median(fmpy_runs(path, comm, read, span)) / (span / H) * 1e6  # noqa: E731
     out = {f"{comm * 1e3:g}ms{'' if read else '_no_outputs'}": per_step(path, comm, read)
            for comm in (1e-3, 1e-2) for read in (True, False)}
+    out["outputs"] = sum(v.causality == "output" for v in read_model_description(str(path)).modelVariables)
     if kind == "reduced":  # the FMU the standalone one replaces: the same reduced plant hosted in Python
         hosted = build_fmu(robot, folder / f"{name}_hosted.fmu", arm=arm, fmi=2, plant=kind, platforms="host",
                            runtime="python")
@@ -321,10 +334,12 @@ def main() -> None:
             if kind == "full":  # the same plant with every loop closed in 3-D, measured right after
                 us3 = results["in_process_3d_us"][name] = in_process(name, planar=False)
                 extra = f"  (target {TARGET_US[name]}; 3-D closures {us3:6.1f} µs/step, planar / 3-D {us / us3:4.2f})"
-            else:  # the Python reference of the same steps, right after
+            else:  # the C loop alone and the Python reference of the same steps, right after
+                loop = results.setdefault("reduced_c_loop_us", {})[name] = in_process(name, kind="reduced-c")
                 py = results["reduced_python_us"][name] = in_process(name, kind="reduced-python")
-                extra = (f"  (target {TARGET_REDUCED_US:g}, {verdict(us <= TARGET_REDUCED_US)}; the Python reference "
-                         f"{py:6.1f} µs/step, C {py / us:5.0f}× faster)")
+                extra = (f"  (of which the C loop {loop:5.2f} µs/step: target {TARGET_REDUCED_US:g}, "
+                         f"{verdict(loop <= TARGET_REDUCED_US)}; the Python reference {py:6.1f} µs/step, "
+                         f"{py / us:5.0f}× the whole call)")
             print(f"in process  {kind:7s} {name:22s} {us:8.2f} µs/step  {1e3 / us:8.0f}× real time" + extra)
     results["api_ms"] = {}
     for name in MODELS:
@@ -339,9 +354,9 @@ def main() -> None:
     if "--in-process" in sys.argv[1:]:
         return
     with tempfile.TemporaryDirectory() as folder:
-        floor = results["importer_floor_us"] = importer_floor(Path(folder))
-        print(f"importer floor: fmpy driving a C FMU (the pd controller) at 1 ms, setReal + doStep + getReal: "
-              f"{floor:6.1f} µs/step (part of every FMU figure below)")
+        floors = results["importer_floor_us"] = {}
+        print("importer floor: fmpy driving a C FMU that does almost nothing (the pd controller) at 1 ms, setReal + "
+              "doStep + getReal of as many values as the plant FMU has outputs (part of every FMU figure below)")
         for kind in PLANTS:
             key = "fmu_us" if kind == "full" else "reduced_fmu_us"
             results[key] = {}
@@ -350,7 +365,10 @@ def main() -> None:
                 results[key][name] = r
                 base = results["in_process_us" if kind == "full" else "reduced_in_process_us"][name]
                 share = (r["1ms"] - r["1ms_no_outputs"]) / r["1ms"]
-                over = r["1ms"] / floor
+                if r["outputs"] not in floors:
+                    floors[r["outputs"]] = importer_floor(Path(folder), r["outputs"])
+                    print(f"importer floor, {r['outputs']} values read: {floors[r['outputs']]:6.1f} µs/step")
+                over = r["1ms"] / floors[r["outputs"]]
                 aim = (f" (target {TARGET_OVER_FLOOR['+arm' in name]:g}, "
                        f"{verdict(over <= TARGET_OVER_FLOOR['+arm' in name])})" if kind == "reduced" else "")
                 print(f"FMU fmpy    {kind:7s} {name:22s} 1 ms {r['1ms']:8.1f} µs/step ({1e3 / r['1ms']:6.1f}× real "

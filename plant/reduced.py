@@ -142,7 +142,9 @@ class ReducedEquations:
         theta = np.asarray(theta, dtype=float)
         # elementwise, not a matrix product: BLAS may fuse multiply-adds, and the FMU binary's
         # native kernel evaluates the same map as (offset + s1 θ1) + s2 θ2, bit for bit
-        q = offset + theta[..., :1] * ST[0] + theta[..., 1:] * ST[1]
+        q = theta[..., :1] * ST[0]
+        q += offset  # (offset + s1 θ1) + s2 θ2, in place: no temporaries of samples × coordinates
+        q += theta[..., 1:] * ST[1]
         q[..., independent] = theta
         return q
 
@@ -150,7 +152,8 @@ class ReducedEquations:
         """Full coordinate rates at θ' (rad/s); (2,) or (samples, 2); θ' itself in the independent ones."""
         _, ST, independent = self._map
         w = np.asarray(w, dtype=float)
-        v = w[..., :1] * ST[0] + w[..., 1:] * ST[1]  # elementwise, as coordinates_at
+        v = w[..., :1] * ST[0]  # elementwise, as coordinates_at
+        v += w[..., 1:] * ST[1]
         v[..., independent] = w
         return v
 

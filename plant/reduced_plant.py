@@ -305,8 +305,11 @@ def reduced_forward(reduced: ReducedPlant, times: np.ndarray, loads: dict[str, n
                 reduced.check(x, float(grid[0]) + (k + 1) * h, reduced.range_checks)
             except StepRefused as refused:
                 _refuse(reduced, grid, X[: k + 2], refused)
-    spline = CubicHermiteSpline(grid, X[:, :2], X[:, 2:], axis=0)
-    theta, w = spline(times), spline.derivative()(times)
+    if np.array_equal(times, grid):  # the samples are the steps' ends (1 kHz samples, 1 ms steps): the states
+        theta, w = X[:, :2], X[:, 2:]
+    else:
+        spline = CubicHermiteSpline(grid, X[:, :2], X[:, 2:], axis=0)
+        theta, w = spline(times), spline.derivative()(times)
     eq = reduced.equations
     reduced.plant.recorded = lambda: (np.column_stack([grid - grid[0], eq.coordinates_at(X[:, :2])]),
                                       np.column_stack([grid - grid[0], eq.rates_at(X[:, 2:])]))
