@@ -46,9 +46,9 @@ Parameters (``params`` dict, Kinarm names, SI units)
 All are required (``L2`` is used only by :func:`hand_position`); extra keys are
 ignored.
 
-Run ``python kinarm4link_sympy.py`` to execute the self-checks (power balance,
-independent numeric Euler-Lagrange, reduction to a 2-link arm, mirror
-symmetry).
+The self-checks (power balance, independent numeric Euler-Lagrange, reduction to a
+2-link arm, mirror symmetry, KE = ½ q'ᵀ M q') run under pytest
+(tests/test_oracle_selfchecks.py), or by hand: ``python -m tests.oracles.kinarm4link_sympy``.
 """
 
 from __future__ import annotations
@@ -351,29 +351,35 @@ def _textbook_two_link(p: Mapping[str, float], q1, q2, w1, w2, a1, a2):
     return T1, T2
 
 
-def _main() -> None:
-    import time
+# Bounds of the self-checks, about ten times what each measures (in brackets, on x86-64 glibc):
+# the finite-difference checks are limited by their step sizes, the closed-form ones by rounding.
+SELF_CHECK_BOUNDS = {
+    "power balance": 3e-5,        # max|dKE/dt - P| / max|P| (3.6e-6: np.gradient's O(dt²) at 0.5 ms)
+    "numpy KE": 5e-10,            # J (4.3e-11: the numerical Jacobians' O(h²) at h = 1e-6)
+    "Euler-Lagrange": 5e-6,       # N·m (5.6e-7: nested central differences at 1e-4)
+    "2-link reduction": 1e-13,    # N·m (5.3e-15; torques up to 14 N·m: a few ulps of rounding)
+    "mirror torques": 5e-14,      # N·m (3.6e-15)
+    "mirror energy": 2e-14,       # J (1.8e-15)
+    "mirror hand": 5e-15,         # m (4.4e-16)
+    "KE vs qd'Mqd": 1e-15,        # J (5.6e-17)
+}
 
-    t0 = time.perf_counter()
-    _derive()
-    print(f"sympy derivation: {time.perf_counter() - t0:.2f} s")
 
-    # (1) Power balance along a random smooth motion: dKE/dt == T1*w1 + T2*w2.
-    for side in ("right", "left"):
-        for seed in (1, 2):
-            p = _example_params(np.random.default_rng(seed + 10))
-            t = np.linspace(0.0, 2.0, 4001)
-            q1, q2, w1, w2, a1, a2 = _motion(t, seed)
-            T1, T2 = motor_torques(p, q1, q2, w1, w2, a1, a2, side=side)
-            ke = kinetic_energy(p, q1, q2, w1, w2, side=side)
-            dke = np.gradient(ke, t, edge_order=2)
-            power = T1 * w1 + T2 * w2
-            err = np.max(np.abs(dke - power)[5:-5])
-            print(f"[1] power balance ({side}, seed {seed}): max|dKE/dt - P| = {err:.3e} W "
-                  f"(max|P| = {np.max(np.abs(power)):.3f} W)")
-            assert err < 1e-4 * max(1.0, np.max(np.abs(power)))
+def power_balance_error(side: str, seed: int) -> tuple[float, float]:
+    """(1) dKE/dt == T1 w1 + T2 w2 along a random smooth motion: (max|dKE/dt - P|, max|P|) in W."""
+    p = _example_params(np.random.default_rng(seed + 10))
+    t = np.linspace(0.0, 2.0, 4001)
+    q1, q2, w1, w2, a1, a2 = _motion(t, seed)
+    T1, T2 = motor_torques(p, q1, q2, w1, w2, a1, a2, side=side)
+    ke = kinetic_energy(p, q1, q2, w1, w2, side=side)
+    dke = np.gradient(ke, t, edge_order=2)
+    power = T1 * w1 + T2 * w2
+    return float(np.max(np.abs(dke - power)[5:-5])), float(np.max(np.abs(power)))
 
-    # (2) Independent numpy KE + numerical Euler-Lagrange vs sympy torques (right side).
+
+def euler_lagrange_errors() -> tuple[float, float]:
+    """(2) An independent numpy KE and a numerical Euler-Lagrange against the sympy KE and torques
+    (right side): (max|KE_np - KE_sym| in J, max|T_np - T_sym| in N·m)."""
     worst_ke = worst_tau = 0.0
     for seed in range(3):
         p = _example_params(np.random.default_rng(seed + 100))
@@ -385,39 +391,39 @@ def _main() -> None:
         qddf = lambda tt: -amp * om**2 * np.sin(om * tt + ph)  # noqa: E731
         for tt in (0.1, 0.7, 1.3):
             qq, ww, aa = qf(tt), qdf(tt), qddf(tt)
-            ke_np = _numpy_kinetic_energy(p, qq, ww)
-            ke_sym = float(kinetic_energy(p, *qq, *ww))
-            worst_ke = max(worst_ke, abs(ke_np - ke_sym))
+            worst_ke = max(worst_ke, abs(_numpy_kinetic_energy(p, qq, ww) - float(kinetic_energy(p, *qq, *ww))))
             tau_np = _numeric_euler_lagrange(p, _numpy_kinetic_energy, qf, qdf, tt)
             tau_sym = np.array([float(x) for x in motor_torques(p, *qq, *ww, *aa)])
             worst_tau = max(worst_tau, float(np.max(np.abs(tau_np - tau_sym))))
-    print(f"[2] independent numpy KE: max|KE_np - KE_sym| = {worst_ke:.3e} J")
-    print(f"[2] numeric Euler-Lagrange: max|T_np - T_sym| = {worst_tau:.3e} N·m")
-    assert worst_ke < 1e-8 and worst_tau < 1e-4
+    return worst_ke, worst_tau
 
-    # (3) Reduction: L3_L = 0, L4 massless, L2_L5_ANGLE = 0 -> standard 2-link arm.
+
+def _reduction_motions(n: int = 1000) -> tuple[np.ndarray, ...]:
+    r = np.random.default_rng(8)
+    return (r.uniform(-np.pi, np.pi, n), r.uniform(-np.pi, np.pi, n),
+            r.normal(0, 3, n), r.normal(0, 3, n), r.normal(0, 20, n), r.normal(0, 20, n))
+
+
+def two_link_reduction_errors() -> tuple[float, float, float]:
+    """(3) L3_L = 0, L4 massless, L2_L5_ANGLE = 0 is the textbook planar 2-link arm: max|T - T_2link|
+    (N·m) with the crank's mass and the rotors, then without them; and max|T_2link| (N·m)."""
     p = _example_params(np.random.default_rng(7))
     p.update(L3_L=0.0, L2_L5_ANGLE=0.0, L4_M=0.0, L4_I=0.0)
-    r = np.random.default_rng(8)
-    n = 1000
-    args = (r.uniform(-np.pi, np.pi, n), r.uniform(-np.pi, np.pi, n),
-            r.normal(0, 3, n), r.normal(0, 3, n), r.normal(0, 20, n), r.normal(0, 20, n))
-    T1, T2 = motor_torques(p, *args)
+    args = _reduction_motions()
+    out = []
+    for q in (p, dict(p, L3_M=0.0, L3_I=0.0, MOTOR1_I=0.0, MOTOR2_I=0.0)):
+        T1, T2 = motor_torques(q, *args)
+        R1, R2 = _textbook_two_link(q, *args)
+        out.append(max(np.max(np.abs(T1 - R1)), np.max(np.abs(T2 - R2))))
     R1, R2 = _textbook_two_link(p, *args)
-    err2 = max(np.max(np.abs(T1 - R1)), np.max(np.abs(T2 - R2)))
-    print(f"[3] 2-link reduction (n={n}): max|T - T_2link| = {err2:.3e} N·m "
-          f"(max|T| = {max(np.max(np.abs(R1)), np.max(np.abs(R2))):.2f} N·m)")
-    assert err2 < 1e-10
-    p0 = dict(p, L3_M=0.0, L3_I=0.0, MOTOR1_I=0.0, MOTOR2_I=0.0)
-    T1, T2 = motor_torques(p0, *args)
-    R1, R2 = _textbook_two_link(p0, *args)
-    err3 = max(np.max(np.abs(T1 - R1)), np.max(np.abs(T2 - R2)))
-    print(f"[3] 2-link reduction, no rotors/crank mass: max err = {err3:.3e} N·m")
-    assert err3 < 1e-10
+    return float(out[0]), float(out[1]), float(max(np.max(np.abs(R1)), np.max(np.abs(R2))))
 
-    # (4) Mirror symmetry: left-side motion q_L = pi - q_R gives T_L = -T_R, same KE.
+
+def mirror_errors() -> tuple[float, float, float]:
+    """(4) The left-side motion q_L = pi - q_R gives T_L = -T_R, the same KE, the mirrored hand:
+    (max|T_L + T_R| in N·m, max|KE_L - KE_R| in J, hand mirror error in m)."""
     p = _example_params(np.random.default_rng(9))
-    q1, q2, w1, w2, a1, a2 = args
+    q1, q2, w1, w2, a1, a2 = _reduction_motions()
     TR = motor_torques(p, q1, q2, w1, w2, a1, a2, side="right")
     TL = motor_torques(p, np.pi - q1, np.pi - q2, -w1, -w2, -a1, -a2, side="left")
     errm = max(np.max(np.abs(TL[0] + TR[0])), np.max(np.abs(TL[1] + TR[1])))
@@ -426,18 +432,46 @@ def _main() -> None:
     xR, yR = hand_position(p, q1, q2, side="right")
     xL, yL = hand_position(p, np.pi - q1, np.pi - q2, side="left")
     errh = max(np.max(np.abs(xL + xR)), np.max(np.abs(yL - yR)))
-    print(f"[4] mirror symmetry: max|T_L + T_R| = {errm:.3e} N·m, "
-          f"max|KE_L - KE_R| = {np.max(np.abs(kL - kR)):.3e} J, hand mirror err = {errh:.3e} m")
-    assert errm < 1e-10 and np.max(np.abs(kL - kR)) < 1e-12 and errh < 1e-12
+    return float(errm), float(np.max(np.abs(kL - kR))), float(errh)
 
-    # (5) Consistency: KE == 0.5 * qd^T M qd, broadcasting shapes.
+
+def consistency() -> tuple[float, bool, tuple[int, ...]]:
+    """(5) KE == 0.5 qd^T M qd (J), M symmetric, and the torques broadcast their inputs' shapes."""
+    p = _example_params(np.random.default_rng(9))
     qq, ww = np.array([0.4, 2.1]), np.array([1.3, -0.7])
     M = mass_matrix(p, *qq)
     errk = abs(0.5 * ww @ M @ ww - float(kinetic_energy(p, *qq, *ww)))
-    T1, T2 = motor_torques(p, np.zeros((3, 1)), np.zeros(4), 0.0, 0.0, 0.0, 0.0)
-    print(f"[5] KE vs 0.5 qd'Mqd: {errk:.3e} J; M symmetric: {np.allclose(M, M.T)}; "
-          f"broadcast shape {T1.shape}")
-    assert errk < 1e-12 and np.allclose(M, M.T) and T1.shape == (3, 4)
+    T1, _ = motor_torques(p, np.zeros((3, 1)), np.zeros(4), 0.0, 0.0, 0.0, 0.0)
+    return float(errk), bool(np.allclose(M, M.T, rtol=0, atol=1e-15)), T1.shape
+
+
+def _main() -> None:
+    import time
+
+    t0 = time.perf_counter()
+    _derive()
+    print(f"sympy derivation: {time.perf_counter() - t0:.2f} s")
+    b = SELF_CHECK_BOUNDS
+    for side in ("right", "left"):
+        for seed in (1, 2):
+            err, power = power_balance_error(side, seed)
+            print(f"[1] power balance ({side}, seed {seed}): max|dKE/dt - P| = {err:.3e} W (max|P| = {power:.3f} W)")
+            assert err <= b["power balance"] * power
+    worst_ke, worst_tau = euler_lagrange_errors()
+    print(f"[2] independent numpy KE: max|KE_np - KE_sym| = {worst_ke:.3e} J")
+    print(f"[2] numeric Euler-Lagrange: max|T_np - T_sym| = {worst_tau:.3e} N·m")
+    assert worst_ke <= b["numpy KE"] and worst_tau <= b["Euler-Lagrange"]
+    err2, err3, peak = two_link_reduction_errors()
+    print(f"[3] 2-link reduction (n=1000): max|T - T_2link| = {err2:.3e} N·m (max|T| = {peak:.2f} N·m); "
+          f"no rotors/crank mass: {err3:.3e} N·m")
+    assert max(err2, err3) <= b["2-link reduction"]
+    errm, errk, errh = mirror_errors()
+    print(f"[4] mirror symmetry: max|T_L + T_R| = {errm:.3e} N·m, max|KE_L - KE_R| = {errk:.3e} J, "
+          f"hand mirror err = {errh:.3e} m")
+    assert errm <= b["mirror torques"] and errk <= b["mirror energy"] and errh <= b["mirror hand"]
+    errk, symmetric, shape = consistency()
+    print(f"[5] KE vs 0.5 qd'Mqd: {errk:.3e} J; M symmetric: {symmetric}; broadcast shape {shape}")
+    assert errk <= b["KE vs qd'Mqd"] and symmetric and shape == (3, 4)
     print("all oracle self-checks passed")
 
 
