@@ -84,7 +84,8 @@ def test_verify_returns_the_cli_summary_and_writes_like_it(tmp_path):
     files = armrobot.bundled_trials(condition=1)[:2]
     result = armrobot.verify(files)
     assert len(result.trials) == 2 and not result.failed
-    assert main(["verify", *map(str, files), "--out", str(tmp_path / "cli")]) == 0
+    # the command's interactive report.html (armrobot.viewer) is not the result's to write
+    assert main(["verify", *map(str, files), "--out", str(tmp_path / "cli"), "--no-report"]) == 0
     written = result.write(tmp_path / "api")  # the tables and figures, as the command writes them
     assert sorted(p.name for p in written) == sorted(p.name for p in (tmp_path / "cli").iterdir())
     assert [p.read_bytes() for p in written] == [(tmp_path / "cli" / p.name).read_bytes() for p in written]
@@ -135,7 +136,25 @@ def test_a_co_simulation_through_the_namespace(tmp_path):
     assert isinstance(system, armrobot.System) and [c.name for c in system.components] == ["plant", "passive"]
     result = armrobot.cosimulate(system)
     phi = result.column("plant.robot.motor1.phi")
-    assert len(phi) == 11 and np.all(np.abs(phi - phi[0]) < 1e-6)  # no torque: the linkage stays put
+    assert len(phi) == 11 and np.all(np.abs(phi - phi[0]) < 1e-12)  # no torque: the linkage stays put (0 moved)
+    # a torque reaches the plant through the wiring: from rest, θ(t) = θ0 + ½ M⁻¹τ t² to within the
+    # velocity-product terms (measured 1.5e-4 to 1.9e-4 of it over 20 ms), M the sympy oracle's mass matrix at the start
+    torques = tmp_path / "push.csv"
+    csvfile.write(torques, {"time": np.array([0.0, 1.0]), "motor1_torque": np.full(2, 0.4),
+                            "motor2_torque": np.full(2, -0.2)})
+    pushed = armrobot.cosimulate(armrobot.system_of(
+        [plant], [("armrobot.controllers.torques:TorqueReplay", {"torques": str(torques)})], name="pushed",
+        stop_time=0.02, step_size=0.002))
+    from .oracles import kinarm4link_sympy as oracle
+
+    params = armrobot.model("kinarm-exo-4link").metadata["parameters"]
+    accelerations = np.linalg.solve(oracle.mass_matrix(params, 0.0, np.pi / 2), [0.4, -0.2])
+    t = pushed.times
+    for k, (m, start) in enumerate((("motor1", 0.0), ("motor2", np.pi / 2))):
+        moved = pushed.column(f"plant.robot.{m}.phi") - start
+        expected = 0.5 * accelerations[k] * t**2
+        assert abs(expected[-1]) > 1e-4  # rad: 4.2e-4 and -7.7e-4, both motors move
+        np.testing.assert_allclose(moved, expected, rtol=1e-3, atol=1e-12)
     ssp = armrobot.write_ssp(system, tmp_path / "relaxed.ssp")
     with armrobot.open_ssp(ssp, allow_python=["armrobot.controllers"]) as again:
         assert [c.name for c in again.components] == ["plant", "passive"]

@@ -70,7 +70,7 @@ def test_the_controller_starts_from_the_plants_initial_angles(fmus):
     assert result.column("pd.robot.motor1.tau")[0] == pytest.approx(40.0 * (0.0 - 0.2), abs=1e-12)
 
 
-def test_jacobi_equals_libcosim_and_the_system_runs_in_fmpy(fmus, tmp_path):
+def test_jacobi_equals_libcosim_and_fmpy_runs_the_system_as_a_jacobi_loop_from_zero(fmus, tmp_path):
     from fmpy.ssp.simulation import simulate_ssp
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -91,11 +91,56 @@ def test_jacobi_equals_libcosim_and_the_system_runs_in_fmpy(fmus, tmp_path):
     for m, value in zip(MOTORS, theirs):
         assert abs(ours.column(f"plant.robot.{m}.phi")[-1] - value) < 1e-9
     fmpy_run = simulate_ssp(str(ssp), stop_time=0.3, step_size=0.001)
-    # fmpy starts every connection at zero: its first torque is the PD law on zero angles, kp·π/2 on motor 2
-    print(fmpy_run["pd.robot.motor2.tau"][:3], ours.column("pd.robot.motor2.tau")[:3])
-    print(fmpy_run["plant.robot.motor2.phi"][-1], ours.column("plant.robot.motor2.phi")[300])
-    assert fmpy_run["pd.robot.motor2.tau"][0] == pytest.approx(40.0 * math.pi / 2, rel=1e-3)
-    assert abs(ours.column("pd.robot.motor2.tau")[0]) < 1e-9
+    # fmpy starts every connection at zero: its first torque is the PD law on zero angles at t = h,
+    # kp L2(h) + kd L2'(h) with L2 the minimum-jerk motor 2 reference from π/2 to 1.5 rad over 0.3 s
+    x = 0.001 / 0.3
+    shape, rate = x**3 * (10 - 15 * x + 6 * x**2), (30 * x**2 - 60 * x**3 + 30 * x**4) / 0.3
+    first = 40.0 * (math.pi / 2 + (1.5 - math.pi / 2) * shape) + 1.5 * (1.5 - math.pi / 2) * rate
+    assert fmpy_run["pd.robot.motor2.tau"][0] == pytest.approx(first, rel=1e-12)
+    assert abs(ours.column("pd.robot.motor2.tau")[0]) < 1e-12  # ours starts from the plant's outputs
+    # the whole trajectory: what a hand-written Jacobi loop of the two FMUs in fmpy gives, every
+    # connection starting at zero, the time summed step by step as fmpy sums it
+    loop = _jacobi_from_zero(fmus["plant", 2], fmus["pd", 2], 0.3, 0.001)
+    for name, column in loop.items():
+        assert len(column) == len(fmpy_run) == 300
+        assert np.array_equal(fmpy_run[name], column), name
+    assert np.ptp(fmpy_run["plant.robot.motor1.phi"]) > 0.1  # it moved
+
+
+def _jacobi_from_zero(plant: Path, controller: Path, stop: float, h: float) -> dict[str, np.ndarray]:
+    """The plant and the PD FMU stepped in fmpy by hand: each step sets every input from the
+    outputs of the step before (zero before the first), steps both, reads the outputs."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    slaves, refs = {}, {}
+    for name, path in (("plant", plant), ("pd", controller)):
+        md = read_model_description(str(path))
+        refs[name] = {v.name: v.valueReference for v in md.modelVariables}
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=md.coSimulation.modelIdentifier,
+                          instanceName=name)
+        slave.instantiate()
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        slaves[name] = slave
+    wires = [(("plant", f"robot.{m}.{x}"), ("pd", f"robot.{m}.{x}")) for m in MOTORS for x in ("phi", "w")]
+    wires += [(("pd", f"robot.{m}.tau"), ("plant", f"robot.{m}.tau")) for m in MOTORS]
+    value = {end: 0.0 for _, end in wires}
+    rows, t = {f"{c}.{n}": [] for (c, n), _ in wires}, 0.0
+    while t < stop:
+        for (c, n), v in value.items():
+            slaves[c].setReal([refs[c][n]], [v])
+        for slave in slaves.values():
+            slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        for (c, n), end in wires:
+            value[end] = slaves[c].getReal([refs[c][n]])[0]
+            rows[f"{c}.{n}"].append(value[end])
+        t += h
+    for slave in slaves.values():
+        slave.terminate()
+        slave.freeInstance()
+    return {k: np.array(v) for k, v in rows.items()}
 
 
 def test_write_read_write_is_identical(fmus, tmp_path):

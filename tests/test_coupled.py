@@ -246,7 +246,9 @@ def test_condition_chains_reproduce_the_reach(robot, side):
         result = chain(plant(robot, side) if k == 1 else plant(robot + "+arm", side), t, angles)
         for j in angles:
             rmse = np.degrees(np.sqrt(np.mean((result.simulated[j] - angles[j]) ** 2)))
-            assert rmse <= 1e-3, (k, j, rmse)
+            # measured 3.34e-5 to 3.35e-5 deg (L1Ang), 7.9e-6 to 8.5e-6 deg (L2Ang) in every chain, model
+            # and side: the spline's derivatives and the torques' linear interpolation between samples
+            assert rmse <= 3e-4, (k, j, rmse)
         if k >= 3:
             assert set(result.arm_torques) == {"arm.elv_angle", "arm.elbow_flexion"}
             assert len(result.arm_angles) == 7

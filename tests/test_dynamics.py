@@ -77,12 +77,38 @@ def test_inverse_then_forward_reproduces_a_minimum_jerk_reach(name, side):
     _, out = motion_from_torques(p, t, {a: torques[a] for a in ("motor1", "motor2")}, start)
     for k in angles:
         rmse = np.degrees(np.sqrt(np.mean((out[k] - angles[k]) ** 2)))
-        assert rmse <= 1e-3, (k, rmse)
-    # the same reach with the exact rates given: the spline is not used at all
+        # measured 3.3e-5 deg (L1Ang), 7.7e-6 deg (L2Ang): the smoothing spline's derivatives and
+        # the torques' linear interpolation between the 1 kHz samples, every model and side alike
+        assert rmse <= 3e-4, (k, rmse)
+    # the spline's smoothing costs 0.43-0.48 % of the peak torque against the exact rates
     rates = {k: reach[channel(side, k.replace("Ang", "Vel"))] for k in angles}
     accelerations = {k: reach[channel(side, k.replace("Ang", "Acc"))] for k in angles}
     _, exact = motor_torques(p, t, angles, rates, accelerations)
-    assert np.abs(exact["motor1"] - torques["motor1"]).max() < 0.01 * np.abs(exact["motor1"]).max()
+    for m in ("motor1", "motor2"):
+        assert np.abs(exact[m] - torques[m]).max() < 0.01 * np.abs(exact[m]).max()
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_with_the_exact_rates_given_the_spline_is_not_used(side):
+    """Given rates and accelerations, the torques do not depend on the spline's cut-off (a 5 Hz
+    spline would change them by percents) and equal the sympy closed form at the exact motion."""
+    p = plant("kinarm-exo-4link", side)
+    reach = kinarm_reach(side=side)
+    t = reach["time"]
+    angles = {k: reach[channel(side, k)] for k in ("L1Ang", "L2Ang")}
+    rates = {k: reach[channel(side, k.replace("Ang", "Vel"))] for k in angles}
+    accelerations = {k: reach[channel(side, k.replace("Ang", "Acc"))] for k in angles}
+    _, sharp = motor_torques(p, t, angles, rates, accelerations, cutoff_hz=40.0)
+    _, blunt = motor_torques(p, t, angles, rates, accelerations, cutoff_hz=5.0)
+    for m in ("motor1", "motor2"):
+        np.testing.assert_array_equal(sharp[m], blunt[m])
+    params = p.description.metadata["parameters"]
+    t1, t2 = oracle.motor_torques(params, *(d[k] for d in (angles, rates, accelerations) for k in ("L1Ang", "L2Ang")),
+                                  side=side)
+    scale = max(np.abs(t1).max(), np.abs(t2).max())
+    # measured up to 2.1e-12 of the peak torque: rounding (the smoothing spline is 4.3e-3 off)
+    assert np.abs(sharp["motor1"] - t1).max() <= 2e-11 * scale
+    assert np.abs(sharp["motor2"] - t2).max() <= 2e-11 * scale
 
 
 @pytest.mark.parametrize("name", MODELS + ("kinarm-exo+arm", "kinarm-exo-4link+arm"))

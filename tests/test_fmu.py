@@ -170,12 +170,31 @@ def test_outputs_are_valid_in_initialization_mode_and_after_terminate(fmus):
 
 
 def test_parameters_that_rebuild_the_model_work_after_another_fmu_is_gone(fmus):
+    """side and arm.subject.mass rebuild the plant: the FMU's motion under a motor torque is the
+    in-process full (Exudyn) plant's of that side and subject, and differs from the built subject's."""
     from fmpy import simulate_fmu
 
+    from armrobot.models import library
+    from armrobot.models.arms.anthropometry import Subject
+    from armrobot.api import forward
+
     simulate_fmu(str(fmus[2, "none"]), stop_time=0.01)  # unpacks, runs and deletes its folder
-    left = simulate_fmu(str(fmus[2, "passive"]), stop_time=0.05, start_values={"side": "left", "arm.subject.mass": 90.0})
+    push = np.array([(0.0, 0.5, 0.0), (1.0, 0.5, 0.0)],
+                    dtype=[("time", float), ("robot.motor1.tau", float), ("robot.motor2.tau", float)])
+    runs = {mass: simulate_fmu(str(fmus[2, "passive"]), stop_time=0.05, output_interval=1e-3, input=push,
+                               start_values={"side": "left", "arm.subject.mass": mass}) for mass in (82.0, 90.0)}
+    left = runs[90.0]
     assert left["time"][-1] == pytest.approx(0.05)
     assert left["robot.motor1.phi"][0] == pytest.approx(math.pi)  # left side: L1Ang = pi - shoulder
+    t = left["time"]
+    desc = library.model("kinarm-exo-4link+arm", "left", subject=Subject(mass=90.0), passive_moments=True)
+    full = forward(desc, t, {"motor1": np.full(t.size, 0.5), "motor2": np.zeros(t.size)}, plant="full", max_step=1e-4)
+    for m, angle in (("motor1", "L1Ang"), ("motor2", "L2Ang")):
+        # measured 1.9e-9 and 3.6e-9 rad: the trapezoidal rule at 0.1 ms against RK4 at 1 ms
+        assert np.abs(left[f"robot.{m}.phi"] - full[angle]).max() <= 2e-8, m
+    # the heavier arm moves 5 % less in 50 ms (1.346e-3 against 1.416e-3 rad, 7.1e-5 apart)
+    moved = {mass: r["robot.motor1.phi"][-1] - math.pi for mass, r in runs.items()}
+    assert 0.0 < moved[90.0] < moved[82.0] - 5e-5
 
 
 def _in_process(max_step: float, reduced: bool = False) -> np.ndarray:
@@ -203,7 +222,9 @@ def test_fmu_is_close_to_a_finer_in_process_integration(fmus):
     fmu = Instance(fmus[2, "none"])
     ours = fmu.run()
     fmu.close()
-    assert np.abs(_in_process(1e-4) - ours[:, :2]).max() <= 1e-5  # the integrator's own error at 1 ms steps
+    # measured 4.3e-8 rad: the reference's own error (Exudyn's trapezoidal rule at 0.1 ms), where the
+    # FMU's RK4 at 1 ms is 1.6e-14 from its own 0.1 ms run
+    assert np.abs(_in_process(1e-4) - ours[:, :2]).max() <= 4e-7
 
 
 @pytest.fixture(scope="module")
@@ -216,8 +237,9 @@ def test_the_stepping_plant_fmu_is_close_to_a_finer_integration_and_equals_it_st
     fmu = Instance(full_plant_fmu)
     ours = fmu.run()
     fmu.close()
-    assert np.abs(_in_process(1e-4) - ours[:, :2]).max() <= 1e-5  # the integrator's own error at 1 ms steps
-    assert np.abs(_in_process(1e-3) - ours[:, :2]).max() <= 1e-9
+    # measured 8.8e-7 rad: the trapezoidal rule's error at 1 ms steps against its own at 0.1 ms
+    assert np.abs(_in_process(1e-4) - ours[:, :2]).max() <= 5e-6
+    np.testing.assert_array_equal(_in_process(1e-3), ours[:, :2])  # the same code, stepped alike: bit for bit
 
 
 def test_fmu_equals_the_in_process_plant_stepped_alike(fmus):
@@ -460,30 +482,55 @@ def test_friction_coefficients_are_tunable_between_steps(fmus, fmi):
     same.close(), tuned.close()
 
 
-def test_outputs_carry_the_in_process_controller_variables_by_name_and_value(fmus, python_hosted):
-    """The standalone FMU's outputs (C) against the in-process controller variables (Python) at the state
-    the Python-hosted FMU reached with the same inputs."""
-    import json
+def test_every_output_equals_an_independent_evaluation_of_the_same_state(fmus):
+    """The standalone FMU's outputs (the reduced plant's exact map in C) after three steps under
+    motor and arm torques, each against what does not share the C code or its map: the motor angles
+    and speeds define the state; the robot's joint angles by their definitions (shoulder = L1Ang,
+    elbow = L2Ang - L1Ang); the hand rest by the planar closed form L1 (cos, sin) L1Ang + L2 (cos,
+    sin) L2Ang; every arm coordinate and rate by the full plant's Newton assembly of its loops (and
+    its velocity solve); the weld wrench by the full (Exudyn) DAE's multipliers under the same loads."""
+    from armrobot.models import library
+    from armrobot.plant import channels
+    from armrobot.plant.assembly import Assembler
+    from armrobot.plant.dynamics import state_multipliers, weld_wrench
 
-    from armrobot.models import from_dict
-    from armrobot.plant.control import variables
-
-    runs = []
-    for fmu in (fmus[2, "active"], python_hosted[2, "active"]):
-        f = Instance(fmu)
-        f.set("arm.elv_angle.tau", 0.4)
-        f.set("arm.elbow_flexion.tau", -0.2)
-        f.run(steps=3)
-        runs.append(f)
-    c, hosted = runs
-    outputs = [v.name for v in c.md.modelVariables if v.causality == "output"]
-    blob = bytes(hosted.fmu.serializeFMUstate(hosted.fmu.getFMUstate()))
-    state = json.loads(blob[blob.index(b"{"):blob.rindex(b"}") + 1].decode())["unit"]
-    resources = Path(hosted.fmu.unzipDirectory) / "resources"
-    plant = Plant(from_dict(json.loads((resources / "armrobot_description.json").read_text()), "FMU"))
-    named = variables(plant, np.array(state["q"]), np.array(state["v"]))
-    assert set(named) == {o for o in outputs if not o.startswith(("robot.hand.", "interaction."))}
-    assert {f"arm.{c}.{s}" for c in ("elv_angle", "elbow_flexion", "pro_sup") for s in ("phi", "w")} <= set(named)
-    assert abs(named["arm.elbow_flexion.w"]) > 1e-6  # the arm moves: the values are not the start values
-    np.testing.assert_array_equal(c.get(*named), list(named.values()))
-    c.close(), hosted.close()
+    f = Instance(fmus[2, "active"])
+    arm = {"arm.elv_angle": 0.4, "arm.elbow_flexion": -0.2}
+    for name, value in arm.items():
+        f.set(f"{name}.tau", value)
+    f.run(steps=3)
+    names = [v.name for v in f.md.modelVariables if v.causality == "output"]
+    out = dict(zip(names, f.get(*names)))
+    motors = dict(zip(("robot.motor1", "robot.motor2"), f.get("robot.motor1.tau", "robot.motor2.tau")))
+    f.close()
+    desc = library.model("kinarm-exo-4link+arm")  # the FMU's build: right side, the default subject
+    plant = Plant(desc)
+    a1, a2, w1, w2 = (out[f"robot.motor{k}.{x}"] for x in ("phi", "w") for k in (1, 2))
+    assert abs(out["arm.elbow_flexion.w"]) > 1e-3 and abs(w1) > 1e-3  # it moves: no start values
+    assert (out["robot.shoulder.phi"], out["robot.shoulder.w"]) == (a1, w1)
+    assert out["robot.elbow.phi"] == pytest.approx(a2 - a1, abs=1e-15)  # measured 8.9e-16
+    assert out["robot.elbow.w"] == pytest.approx(w2 - w1, abs=1e-15)
+    lengths = desc.metadata["robot"]["parameters"]
+    hand = (lengths["L1"] * math.cos(a1) + lengths["L2"] * math.cos(a2),
+            lengths["L1"] * math.sin(a1) + lengths["L2"] * math.sin(a2))
+    assert (out["robot.hand.x"], out["robot.hand.y"]) == pytest.approx(hand, abs=5e-15)  # measured 2.8e-16 m
+    values = channels.coordinates_from_angles(desc, {"robot.L1Ang": a1, "robot.L2Ang": a2})
+    assembler = Assembler(plant, list(values))
+    q, _ = assembler.positions(np.array(list(values.values())))
+    rates = channels.coordinate_rates(desc, {"robot.L1Ang": w1, "robot.L2Ang": w2})
+    v = assembler.velocities(q, np.array([rates[n] for n in values]))
+    arm_outputs = [n for n in names if n.startswith("arm.")]
+    assert len(arm_outputs) == 14
+    for name in arm_outputs:
+        coordinate, quantity = name.rsplit(".", 1)
+        x = (q if quantity == "phi" else v)[plant.index[coordinate]]
+        # measured 1.6e-13 rad (Newton's last step), 2.9e-15 rad/s
+        assert out[name] == pytest.approx(x, abs=2e-12 if quantity == "phi" else 5e-14), name
+    plant.set_loads({**motors, **arm})  # right side: Kinarm's torques are the motors' own loads
+    force, torque, _ = weld_wrench(plant, q, state_multipliers(plant, q, v), "interaction")
+    plant.set_loads({})
+    assert np.linalg.norm(force) > 10.0  # the hand rest carries the arm (10.9 N)
+    for axis, (F, M) in zip("xyz", zip(force, torque)):
+        # measured 2.8e-9 N and 1.1e-9 N·m: the assembled positions' 1.6e-13 rad through the multipliers
+        assert out[f"interaction.force.{axis}"] == pytest.approx(F, abs=3e-8), axis
+        assert out[f"interaction.torque.{axis}"] == pytest.approx(M, abs=1e-8), axis

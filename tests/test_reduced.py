@@ -41,7 +41,11 @@ def test_every_bundled_2dof_model_is_exactly_reducible(name, side):
     equations, report = derive(library.model(name, side))
     assert report.passed and report.states >= 20
     assert {t.term for t in report.terms} == TERMS
-    assert report.worst.residual <= TOLERANCE
+    residual = {t.term: t.residual for t in report.terms}
+    # the velocity-product terms measured 4.5e-11 (4-link) to 1.2e-10 (12-link + arm) against the full
+    # model's convective term; every other term 4e-16 to 8.7e-15, rounding
+    assert residual.pop("velocity-product terms") <= 1e-9
+    assert max(residual.values()) <= 1e-13, residual
     assert equations.worst_residual == report.worst.residual and equations.worst_term == report.worst.term
     # the parallel-axis structure: M̄ depends on the difference of the two motor angles
     assert equations.sigma == (-1, 1)
@@ -56,7 +60,7 @@ def test_friction_and_passive_moments_are_checked_through_the_kinematic_map():
     assert desc.passive_moments
     _, report = derive(desc)
     forces = next(t for t in report.terms if t.term == "friction and passive moments")
-    assert forces.residual <= TOLERANCE and report.passed
+    assert forces.residual <= 1e-13 and report.passed  # measured 4.2e-15: the map is exact, rounding only
 
 
 def test_the_arm_alone_is_not_a_2dof_linkage():
@@ -81,7 +85,7 @@ def test_a_non_reducible_linkage_is_refused_with_its_residual_term_and_state():
     assert not report.passed
     mass = next(t for t in report.terms if t.term == "mass matrix")
     assert mass.residual > 1e-3  # not a rounding effect
-    assert report.worst.residual > TOLERANCE
+    assert report.worst.residual > TOLERANCE  # the refusal's own threshold (1e-9): what it refuses by
     message = str(caught.value)
     assert "refused" in message and f"{report.worst.residual:.2e}" in message and report.worst.term in message
     assert "shoulder = " in message and "crank' = " in message
@@ -196,14 +200,22 @@ def test_stepper_refuses_a_step_out_of_the_ranges_and_keeps_its_state():
     stepper = ReducedStepper(reduced)
     stepper.set_state(*initial_state(reduced.plant))
     stepper.set_loads({"motor1": 0.0, "motor2": 3.0})  # drives the elbow to its range end
+    steps, before = 0, None
     with pytest.raises(ArmrobotError, match="coordinate 'elbow' .* outside its range"):
-        for _ in range(2000):
+        for steps in range(2000):
+            before = stepper.state(accelerations=True)
             stepper.advance(1e-3)
-    q, _ = stepper.state()
+    assert steps > 100  # it moved a long way first: the state kept is not the start
+    after = stepper.state(accelerations=True)
+    assert all(np.array_equal(x, y) for x, y in zip(after, before))  # the last good step's, bit for bit
+    assert stepper.time == pytest.approx(steps * 1e-3, abs=1e-12)
+    q, _, a = after
     lo, hi = reduced.plant.coordinates[reduced.plant.index["elbow"]].range
     assert lo - 1e-9 <= q[reduced.plant.index["elbow"]] <= hi + 1e-9
-    _, _, a = stepper.state(accelerations=True)
     assert np.abs(a[reduced.prescribed]).max() > 1.0
+    with pytest.raises(ArmrobotError, match="outside its range"):  # refused again from the same state
+        stepper.advance(1e-3)
+    assert np.array_equal(stepper.state()[0], before[0])
 
 
 def test_select_takes_the_reduced_plant_where_the_check_passes_and_the_full_plant_otherwise():

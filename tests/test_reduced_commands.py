@@ -1,4 +1,5 @@
-"""--plant reduced|full on forward and verify: the same results to the printed digits."""
+"""--plant reduced|full on forward and verify: the same results (to the two integrators' difference
+for the forward step, to rounding for mixed dynamics) and the same printed digits."""
 
 from __future__ import annotations
 
@@ -38,6 +39,17 @@ def test_verify_rows_are_unchanged_to_the_printed_digits(trial):
         result = evaluate(bundled_dir() / trial, plant=plant)
         assert result.error is None
         rows[plant] = result.rows
+    assert len(rows["reduced"]) == len(rows["full"]) == 4
     for ours, theirs in zip(rows["reduced"], rows["full"]):
         assert ours["kind"] == theirs["kind"] and ours["joint"] == theirs["joint"]
-        assert f"{ours['rmse']:.4f}" == f"{theirs['rmse']:.4f}" and f"{ours['r']:.4f}" == f"{theirs['r']:.4f}"
+        if ours["kind"] == "angle":
+            # the forward step: RK4 (reduced) and the trapezoidal rule (full) at 1 ms, RMSE ~4e-4 deg
+            # apart by 4.5e-4 to 7.5e-4 of itself (3.8e-7 deg); R = 1 - 3e-9, apart by 1.3e-12
+            assert ours["rmse"] == pytest.approx(theirs["rmse"], rel=5e-3, abs=0)
+            assert ours["r"] == pytest.approx(theirs["r"], rel=0, abs=1e-11)
+        else:
+            # mixed dynamics: the same equations, another engine; apart by 5e-13 (RMSE) and 2e-13 (R)
+            assert ours["rmse"] == pytest.approx(theirs["rmse"], rel=5e-12, abs=0)
+            assert ours["r"] == pytest.approx(theirs["r"], rel=0, abs=2e-12)
+    # what the table prints (4 decimals) is the same
+    assert [f"{r['rmse']:.4f}" for r in rows["reduced"]] == [f"{r['rmse']:.4f}" for r in rows["full"]]

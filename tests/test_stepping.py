@@ -81,13 +81,18 @@ def test_stepping_follows_an_independent_integration_of_the_reference_dae(four_l
     truth = solve_ivp(_reference_ode(plant, loads), (0.0, span), np.concatenate([q0, v0]), method="DOP853",
                       rtol=1e-11, atol=1e-12).y[: plant.n, -1]
     plant.set_loads({})
-    fast = SteppingPlant(plant, max_step=1e-4, planar=planar)
-    fast.set_loads(loads)
-    fast.set_state(q0, v0)
-    fast.advance(span)
-    q, _ = fast.state()
-    # the trapezoidal rule's own error at 0.1 ms steps
-    assert np.abs(q - truth)[[plant.index["shoulder"], plant.index["crank"]]].max() <= 1e-6
+    errors = []
+    for step in (1e-4, 2e-4):
+        fast = SteppingPlant(plant, max_step=step, planar=planar)
+        fast.set_loads(loads)
+        fast.set_state(q0, v0)
+        fast.advance(span)
+        q, _ = fast.state()
+        errors.append(np.abs(q - truth)[[plant.index["shoulder"], plant.index["crank"]]].max())
+    # the trapezoidal rule's own error: 7.36e-10 rad at 0.1 ms steps, 2.95e-9 at 0.2 ms (the motors move
+    # 0.045 and 0.082 rad); second order, the error ratio 4.01 per halving
+    assert errors[0] <= 5e-9
+    assert 3.5 < errors[1] / errors[0] < 4.5
 
 
 def test_restart_gives_consistent_accelerations_and_a_saved_state_resumes_exactly(four_link):
