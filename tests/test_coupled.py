@@ -9,7 +9,6 @@ import pytest
 from armrobot.data.reach import kinarm_reach
 from armrobot.models import model
 from armrobot.models.joints import ROTATION
-from armrobot.models.kinematics import body_poses, joint_motion
 from armrobot.verification import conditions
 from armrobot.plant.assembly import Assembler
 from armrobot.plant.audit import audit
@@ -18,6 +17,7 @@ from armrobot.plant.replay import coupled_outputs, initial_state, motor_torques
 from armrobot.plant.system import Plant
 
 from .conftest import plant
+from .oracles import static_wrench as static
 
 COUPLED = ("kinarm-exo+arm", "kinarm-exo-4link+arm")
 
@@ -182,22 +182,6 @@ def test_passive_arm_adds_the_planar_two_link_closed_form(robot):
     assert np.abs(coupled["motor2"] - alone["motor2"] - T2).max() <= 1e-6
 
 
-def _axes(desc, values):
-    """(point, unit axis) in ground of every unlocked arm coordinate, from the numpy kinematics."""
-    poses = body_poses(desc, values)
-    out = {}
-    for j in desc.joints:
-        if not j.child.startswith("arm."):
-            continue
-        R, p = poses[j.parent]
-        RJ, pJ = R @ j.parent_frame.R, p + R @ j.parent_frame.p
-        for k, c in enumerate(j.coordinates):
-            Rm, _ = joint_motion(j, [values[x.name] for x in j.coordinates[:k]] + [0.0] * (len(j.coordinates) - k))
-            if not c.locked:
-                out[c.name] = (pJ, RJ @ Rm @ np.asarray(c.axis))
-    return out, poses
-
-
 def test_weld_wrench_balances_gravity_on_every_free_arm_joint():
     p = plant("kinarm-exo-4link+arm")
     desc = p.description
@@ -209,30 +193,18 @@ def test_weld_wrench_balances_gravity_on_every_free_arm_joint():
     F = np.array([out[f"interaction.force.{a}"][0] for a in "xyz"])
     M = np.array([out[f"interaction.torque.{a}"][0] for a in "xyz"])
     q = dict(zip(p.names, result.motion.q[0]))
-    axes, poses = _axes(desc, q)
-    grip = desc.constraints[-1]
-    Rh, ph = poses[grip.body_a]
-    r_grip = ph + Rh @ np.asarray(grip.frame_a.position)
-    g = np.asarray(desc.gravity)
+    axes, poses = static.arm_axes(desc, q)
+    r_grip = static.grip_point(desc, poses)
+    held = static.gravity_moments(desc, q)
     for name, (point, axis) in axes.items():
-        distal = [b for b in desc.bodies if b.name.startswith("arm.") and _below(desc, name, b.name)]
-        gravity = sum(np.cross(poses[b.name][1] + poses[b.name][0] @ np.asarray(b.com) - point, b.mass * g) for b in distal)
         hand = np.cross(r_grip - point, F) + M
-        assert (hand + gravity) @ axis == pytest.approx(0.0, abs=1e-8), name
+        assert hand @ axis + held[name] == pytest.approx(0.0, abs=1e-8), name
+    # the six balances fix the wrench: the virtual-work solve gives it (10.87 N up)
+    expected_force, expected_torque = static.static_weld_wrench(desc, q)
+    np.testing.assert_allclose(F, expected_force, atol=1e-8)  # measured 1.8e-9 N (the plant's solve)
+    np.testing.assert_allclose(M, expected_torque, atol=1e-8)
     assert F[1] > 0  # the hand rest holds the hand up
     assert out["arm.shoulder_elv.torque"][0] != 0.0 and out["arm.elv_angle.torque"][0] == pytest.approx(0.0, abs=1e-9)
-
-
-def _below(desc, coordinate: str, body: str) -> bool:
-    """Whether `body` moves with `coordinate` (is in the subtree of its joint)."""
-    joint = next(j for j in desc.joints if coordinate in [c.name for c in j.coordinates])
-    parent = {j.child: j.parent for j in desc.joints}
-    cur = body
-    while cur in parent:
-        if cur == joint.child:
-            return True
-        cur = parent[cur]
-    return False
 
 
 @pytest.mark.parametrize("robot, side", [("kinarm-exo-4link", "right"), ("kinarm-exo", "right"),

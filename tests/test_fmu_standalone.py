@@ -105,8 +105,14 @@ def test_fmu_state_rolls_back_exactly_in_c(case):
     f.fmu.setupExperiment(startTime=0.0) if not f.fmi3 else None
     f.fmu.enterInitializationMode()
     f.fmu.exitInitializationMode()
-    assert np.isfinite(_run(f, 5)).all()
+    after_reset = _run(f, 5)
     f.fmu.freeInstance()
+    fresh = Instance(c)  # a new instance with the defaults: what the reset one must be, bit for bit
+    assert np.array_equal(after_reset, _run(fresh, 5))
+    fresh.fmu.freeInstance()
+    started = _start(c, side)  # the parameters set before the reset went with it
+    assert not np.array_equal(after_reset, _run(started, 5))
+    started.fmu.freeInstance()
 
 
 def _drive_out_of_range(f: Instance) -> tuple[int, float]:
@@ -121,6 +127,18 @@ def _drive_out_of_range(f: Instance) -> tuple[int, float]:
     raise AssertionError("the elbow never left its range")
 
 
+def _last_good(path, side: str, steps: int) -> list[float]:
+    """Every output of a fresh instance after `steps` of _drive_out_of_range's steps."""
+    f = _start(path, side)
+    for k in range(steps):
+        f.set("robot.motor1.tau", 0.0)
+        f.set("robot.motor2.tau", 30.0)
+        f.fmu.doStep(k * H, H)
+    out = f.get(*_outputs(f))
+    f.fmu.freeInstance()
+    return out
+
+
 def test_refusals_are_those_of_python_with_the_same_messages_and_the_state_kept(case, capfd):
     runs, logs = [], []
     for path in case[:2]:
@@ -128,8 +146,13 @@ def test_refusals_are_those_of_python_with_the_same_messages_and_the_state_kept(
         with pytest.raises(FMICallException):
             f.set("robot.motor1.tau", float("nan"))
         steps, phi = _drive_out_of_range(f)
+        assert steps > 10  # it moved first: the state kept is not the start
+        outputs = _outputs(f)
+        kept = f.get(*outputs)
+        assert kept == _last_good(path, case[2], steps)  # the state after the last good step, bit for bit
         with pytest.raises(FMICallException):  # a doStep from the wrong time
             f.fmu.doStep(0.5 * H, H)
+        assert f.get(*outputs) == kept  # a refused call changes nothing
         f.set("robot.motor2.tau", -30.0)
         f.fmu.doStep(steps * H, 1e-5)  # still usable after the refusal, from where it was (braking)
         runs.append((steps, phi, f.get("robot.motor1.phi")[0]))

@@ -192,6 +192,7 @@ def test_outputs_after_a_refused_step_are_those_before_it(fmus):
             last = f.get(*names)
         else:
             raise AssertionError("no step was refused")
+        assert k > 10 and last is not None  # refused after good steps, not at the first one
         runs.append((last, f.get(*names)))
         f.fmu.freeInstance()
     for before, after in runs:
