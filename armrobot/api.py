@@ -100,7 +100,7 @@ def _plant(target: ModelDescription | Plant) -> Plant:
 
 def inverse(target: ModelDescription | Plant, time: np.ndarray, angles: Series, rates: Series | None = None,
             accelerations: Series | None = None, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
-            convention: str = "kinarm", plant: str | None = None) -> Series:
+            convention: str = "kinarm", plant: str | None = None, progress=None) -> Series:
     """The torques that produce a recorded motion (mixed dynamics).
 
     `time` (s) and the robot's `angles` ``{"L1Ang", "L2Ang"}`` (rad) at those times;
@@ -113,7 +113,8 @@ def inverse(target: ModelDescription | Plant, time: np.ndarray, angles: Series, 
     are (:func:`armrobot.data.trial.checked_series`): a TrialError names the argument, key and sample.
     `plant` ``reduced`` (the exact reduced plant, in closed form for all samples at once; refused
     when its check fails), ``full`` (the closed-chain Exudyn plant, sample by sample) or None:
-    reduced wherever its check passes.
+    reduced wherever its check passes. `progress(done, total)` hears of the full plant's samples
+    (e.g. :func:`armrobot.progress.meter`'s callback).
     """
     time = _checked_time("inverse", time)
     angles, rates, accelerations = (checked_series(f"inverse: {name}", time, series, ANGLE_KEYS,
@@ -125,7 +126,8 @@ def inverse(target: ModelDescription | Plant, time: np.ndarray, angles: Series, 
     choice, plant = plant, _plant(target)
     use(plant, choice)
     convert = (lambda d: angles_to_kinarm(d, convention) if d else None)
-    result, torques = motor_torques(plant, time, convert(angles), convert(rates), convert(accelerations), cutoff_hz)
+    result, torques = motor_torques(plant, time, convert(angles), convert(rates), convert(accelerations), cutoff_hz,
+                                    progress)
     recorded = torques_from_kinarm({k: torques[k] for k in ("motor1", "motor2")}, convention)
     out = {f"{name}_torque": value for name, value in recorded.items()}
     out.update({k: v for k, v in torques.items() if k.endswith("_torque")})
@@ -149,7 +151,7 @@ def _check_finite(where: str, plant: Plant, q: np.ndarray, time: np.ndarray, res
 
 def forward(target: ModelDescription | Plant, time: np.ndarray, torques: Series | None = None,
             start: Start | None = None, controllers: Sequence[Controller] = (), max_step: float = 1e-3,
-            convention: str = "kinarm", plant: str | None = None) -> Series:
+            convention: str = "kinarm", plant: str | None = None, progress=None) -> Series:
     """The motion under motor torques and/or controllers (forward dynamics).
 
     `torques` ``{"motor1", "motor2"}`` (N·m, in `convention`, linear between the samples
@@ -161,7 +163,8 @@ def forward(target: ModelDescription | Plant, time: np.ndarray, torques: Series 
     ``L2Ang`` (rad, in `convention`), ``shoulder_angle``, ``elbow_angle`` and, with the arm,
     the arm's angle outputs. `plant` ``reduced`` (the exact reduced plant; refused when its
     check fails), ``full`` (the closed-chain Exudyn plant) or None: reduced wherever its
-    check passes.
+    check passes. `progress(done, total)` hears of the steps taken one by one (the full plant's;
+    the reduced plant's with controllers).
     """
     time = _checked_time("forward", time)
     torques = checked_series("forward: torques", time, torques, TORQUE_KEYS, required=convention != "kinarm")
@@ -181,14 +184,15 @@ def forward(target: ModelDescription | Plant, time: np.ndarray, torques: Series 
             pre = channels.robot_prefix(desc)
             loads = channels.loads_from_channel_torques(desc, {pre + k: v for k, v in kinarm.items()})
             motion = forward_dynamics(plant, time, loads, *start_state, max_step=max_step,
-                                      controller=closed_loop(plant, _checked_controllers(plant, controllers)))
+                                      controller=closed_loop(plant, _checked_controllers(plant, controllers)),
+                                      progress=progress)
             values = {n: motion.q[:, i] for i, n in enumerate(plant.names)}
             angles = channels.angles(desc, values, [o.name for o in desc.outputs if o.kind == "angle"])
             outputs = {k[len(pre):] if pre and k.startswith(pre) else k: v for k, v in angles.items()}
         else:
             zero = np.zeros_like(time)
             _, outputs = motion_from_torques(plant, time, {k: kinarm.get(k, zero) for k in ("motor1", "motor2")},
-                                             start_state)
+                                             start_state, progress)
     except ArmrobotError:
         check_mass(plant, start_state[0])  # a model with no mass to move: the description's fault, said so
         raise
@@ -232,23 +236,28 @@ class Verification:
     failed: list = field(default_factory=list)
     summary: dict = field(default_factory=dict)
     note: str = ""  # what the run chose for the user, e.g. the bundled synthetic set when no paths were given
+    setup: str = ""  # the robot and plant it ran on, in one line (the report's subtitle)
 
-    def write(self, out: str | Path, force: bool = False) -> list[Path]:
-        """Write ``trials.csv``, ``summary.json`` and the figures into folder `out`, as ``armrobot
-        verify`` does: an earlier run's results there are kept unless `force`, and replaced
-        together or not at all; returns the written paths (the two tables first)."""
+    def write(self, out: str | Path, force: bool = False, report: bool = True) -> list[Path]:
+        """Write ``trials.csv``, ``summary.json``, the figures and (with `report`) the interactive
+        replay report ``report.html`` into folder `out`, as ``armrobot verify`` does: an earlier
+        run's results there are kept unless `force`, and replaced together or not at all;
+        returns the written paths (the two tables first, the report last)."""
         from armrobot.errors import make_folder
-        from armrobot.verification import report
+        from armrobot.verification import report as tables
+        from armrobot.viewer import REPORT, report_of_verification
 
         out = Path(out)
-        report.check_earlier(out, force, report.verify_figure)
+        tables.check_earlier(out, force, lambda name: tables.verify_figure(name) or name == REPORT)
         make_folder(out)  # a file in its place: one OutputError line, as the commands' --out
-        return report.write_results(out, self.trials, self.summary)[0]
+        written = tables.write_results(out, self.trials, self.summary)[0]
+        return written + ([report_of_verification(self.trials, out, self.setup)] if report else [])
 
 
 def verify(paths: Iterable[str | Path] | None = None, model: str = "kinarm-exo", conditions: Sequence[int] = (1, 2, 3, 4),
            as_condition: int | None = None, side: str | None = None, jobs: int = 1, dask: str | None = None,
-           plant: str | None = None, robot: str = "own", via_fmu: bool = False) -> Verification:
+           plant: str | None = None, robot: str = "own", via_fmu: bool = False, progress=None,
+           exclude: str | Path | None = None) -> Verification:
     """The study's verification and validation (its Tables 4 and 5) over trial files.
 
     `paths`: files or folders (.c3d, .csv, .mot, .sto); None (the default) is the bundled
@@ -261,14 +270,17 @@ def verify(paths: Iterable[str | Path] | None = None, model: str = "kinarm-exo",
     wherever its check passes); `robot` ``own`` (each file's own 4-link parameters, else
     `model`) or a bundled robot for every file; `via_fmu` the forward steps through FMUs.
     A path that does not exist raises :class:`armrobot.errors.TrialError` before any trial runs;
-    a bad file is returned in ``failed`` with its error, the others are evaluated.
+    a bad file is returned in ``failed`` with its error, the others are evaluated. `progress`
+    wraps the iterable of finished trials (e.g. a tqdm bar); `exclude`: a folder whose files are
+    not trials (an earlier run's output inside the paths).
     """
+    from armrobot.verification.report import setup_line
     from armrobot.verification.verification import evaluate_trials, summarise, trial_selection
 
-    files, note = trial_selection(None if paths is None else [Path(p) for p in paths])
+    files, note = trial_selection(None if paths is None else [Path(p) for p in paths], exclude=exclude)
     good, failed = evaluate_trials(files, model, as_condition, tuple(conditions), side, robot, plant, via_fmu, jobs,
-                                   dask)
-    return Verification(good, failed, summarise(good), note)
+                                   dask, progress)
+    return Verification(good, failed, summarise(good), note, setup_line(robot, model, plant, via_fmu))
 
 
 def cosimulate_ssp(path: str | Path, out: str | Path, stop_time: float | None = None, step: float | None = None,
