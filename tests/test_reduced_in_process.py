@@ -51,6 +51,38 @@ def test_a_forward_run_in_c_is_the_python_rk4_bit_for_bit(name):
     assert np.ptp(native.q[:, plant.index[desc.independent_coordinates[0]]]) > 0.1  # it moved
 
 
+def test_coulomb_friction_in_c_brakes_as_the_same_torque_taken_off_the_motor():
+    """Friction against a perturbation of known sign and size: once the shoulder turns well above the
+    smoothing rate (0.6 rad/s and faster, tanh(12) = 1 - 8e-11), Coulomb friction c on it is the motor
+    torque less c; viscous friction besides, C is the Python law (models/forces.py) bit for bit."""
+    from dataclasses import replace
+
+    from armrobot.models.forces import JointFriction
+
+    base = library.model("kinarm-exo-4link")
+    t = np.linspace(0.0, 0.2, 201)
+
+    def run(desc, torque: float, native: bool = True):
+        plant = Plant(desc)
+        use(plant)
+        q0, v0 = initial_state(plant, *START)
+        loads = {"motor1": np.full(t.size, torque), "motor2": np.zeros(t.size)}
+        return plant, reduced_forward(plant.reduced, t, loads, q0, v0, 1e-3, native=native)
+
+    plant, rubbing = run(replace(base, frictions=(JointFriction("f1", "shoulder", 0.0, 0.03),)), 0.4)
+    _, lighter = run(base, 0.4 - 0.03)
+    _, free = run(base, 0.4)
+    shoulder = plant.index["shoulder"]
+    assert rubbing.v[:, shoulder].min() >= 0.6
+    # measured 2.7e-14 rad apart, where the friction moves the shoulder 3.1e-3 rad
+    assert np.abs(rubbing.q[:, shoulder] - lighter.q[:, shoulder]).max() <= 1e-12
+    assert np.abs(free.q[:, shoulder] - lighter.q[:, shoulder]).max() > 3e-3
+    both = replace(base, frictions=(JointFriction("f1", "shoulder", 0.05, 0.03), JointFriction("f2", "crank", 0.08, 0.02)))
+    _, native = run(both, 0.4)
+    _, python = run(both, 0.4, native=False)
+    assert np.array_equal(native.q, python.q) and np.array_equal(native.v, python.v)
+
+
 @pytest.mark.parametrize("name", MODELS)
 def test_inverse_dynamics_in_closed_form_equals_the_full_closed_chain(name):
     """Motor and joint torques within 1e-8 relative; with the arm its coordinates, their rates, its

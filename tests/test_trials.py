@@ -134,3 +134,26 @@ def test_c3d_units_start_time_and_bad_parameters(tmp_path):
         c3dfile.read(scratch("bad_unit.c3d", ["rad", "furlong"], [1.0]))
     with pytest.raises(TrialError, match="ARMROBOT:CONDITION is not a number"):
         c3dfile.read(scratch("bad_condition.c3d", ["rad", "rad"], "one"))
+
+
+@pytest.mark.parametrize("label, unit, value, si", [
+    ("Right_L1Ang", "deg", 30.0, np.pi / 6), ("Right_L1Vel", "deg/s", 90.0, np.pi / 2),
+    ("Right_L1Acc", "deg/s^2", 180.0, np.pi), ("Right_L1Acc", "deg/s2", -45.0, -np.pi / 4),
+    ("Right_L1Vel", "rad/s", 2.0, 2.0), ("Right_HandX", "mm", 250.0, 0.25), ("Right_M1TorCMD", "N.m", 1.5, 1.5)])
+def test_every_declared_c3d_unit_is_converted_to_si(tmp_path, label, unit, value, si):
+    """A channel in a unit the reader accepts arrives in SI: by the hand factors π/180 and 1/1000."""
+    import ezc3d
+
+    c = ezc3d.c3d()
+    c["parameters"]["POINT"]["RATE"]["value"] = [1000.0]
+    c["parameters"]["POINT"]["LABELS"]["value"] = []
+    c["parameters"]["ANALOG"]["RATE"]["value"] = [1000.0]
+    labels = ["Right_L1Ang", "Right_L2Ang"] + ([label] if label != "Right_L1Ang" else [])
+    c["parameters"]["ANALOG"]["LABELS"]["value"] = labels
+    c["parameters"]["ANALOG"]["UNITS"]["value"] = [unit if x == label else "rad" for x in labels]
+    c["data"]["points"] = np.zeros((4, 0, 10))
+    c["data"]["analogs"] = np.array([[np.full(10, value if x == label else 0.5) for x in labels]])
+    c.write(str(tmp_path / "units.c3d"))
+    trial = c3dfile.read(tmp_path / "units.c3d")
+    np.testing.assert_allclose(trial.channels[label], si, rtol=1e-6)  # c3d stores analogs as float32
+    assert trial.channels["Right_L2Ang"][0] == pytest.approx(0.5, rel=1e-7)  # rad: unchanged
