@@ -67,6 +67,35 @@ def test_inverse_then_forward_through_files(tmp_path, capsys, side):
         assert err <= 1e-3
 
 
+def test_roundtrip_all_covers_every_robot_model_within_its_tolerance(capsys):
+    """`armrobot roundtrip --all` (a `make run` step): one line per bundled model with a robot, each
+    RMSE near what is measured, the 4-link's peak torque that of the sympy closed form at the exact
+    motion, and the exit status 1 once an RMSE is above --tolerance."""
+    import re
+
+    from armrobot.models import library
+
+    from .oracles import kinarm4link_sympy as oracle
+
+    assert main(["roundtrip", "--all"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    robots = [n for n in library.names() if n != "arm"]
+    assert [line.split(" (")[0] for line in lines] == robots and len(robots) == 4
+    for line in lines:
+        rmse = [float(x) for x in re.findall(r"L[12]Ang ([0-9.e+-]+) deg", line)]
+        # measured 2.3e-5 to 2.4e-5 deg (L1Ang), 6.3e-6 to 7.1e-6 deg (L2Ang): the spline's smoothing
+        assert len(rmse) == 2 and max(rmse) <= 2.5e-4 and min(rmse) > 0.0, line
+        assert "right, reduced plant" in line
+    reach = kinarm_reach()
+    motion = [reach[f"Right_L{k}{x}"] for x in ("Ang", "Vel", "Acc") for k in (1, 2)]
+    t1, t2 = oracle.motor_torques(model("kinarm-exo-4link").metadata["parameters"], *motion)
+    peaks = re.search(r"peak \|T1\| ([0-9.]+) N·m, \|T2\| ([0-9.]+) N·m", lines[robots.index("kinarm-exo-4link")])
+    # printed 0.605 and 0.081 N·m against 0.6054 and 0.0814: 3 decimals (the spline costs < 0.5 %)
+    assert float(peaks[1]) == pytest.approx(np.abs(t1).max(), rel=1e-2)
+    assert float(peaks[2]) == pytest.approx(np.abs(t2).max(), rel=1e-2)
+    assert main(["roundtrip", "--model", "kinarm-exo-4link", "--tolerance", "1e-6"]) == 1
+
+
 def test_forward_from_the_neutral_pose_at_rest(tmp_path):
     torques = tmp_path / "zero.csv"
     csvfile.write(torques, {"time": np.linspace(0, 0.2, 21), "motor1_torque": np.zeros(21),

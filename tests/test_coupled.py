@@ -17,7 +17,7 @@ from armrobot.plant.replay import coupled_outputs, initial_state, motor_torques
 from armrobot.plant.system import Plant
 
 from .conftest import plant
-from .oracles import static_wrench as static
+from .oracles import weld_wrench as oracle
 
 COUPLED = ("kinarm-exo+arm", "kinarm-exo-4link+arm")
 
@@ -193,18 +193,64 @@ def test_weld_wrench_balances_gravity_on_every_free_arm_joint():
     F = np.array([out[f"interaction.force.{a}"][0] for a in "xyz"])
     M = np.array([out[f"interaction.torque.{a}"][0] for a in "xyz"])
     q = dict(zip(p.names, result.motion.q[0]))
-    axes, poses = static.arm_axes(desc, q)
-    r_grip = static.grip_point(desc, poses)
-    held = static.gravity_moments(desc, q)
+    axes, poses = oracle.arm_axes(desc, q)
+    r_grip = oracle.grip_point(desc, poses)
+    held = oracle.held_moments(desc, lambda t: q, 0.0)
     for name, (point, axis) in axes.items():
         hand = np.cross(r_grip - point, F) + M
         assert hand @ axis + held[name] == pytest.approx(0.0, abs=1e-8), name
     # the six balances fix the wrench: the virtual-work solve gives it (10.87 N up)
-    expected_force, expected_torque = static.static_weld_wrench(desc, q)
+    expected_force, expected_torque = oracle.static_weld_wrench(desc, q)
     np.testing.assert_allclose(F, expected_force, atol=1e-8)  # measured 1.8e-9 N (the plant's solve)
     np.testing.assert_allclose(M, expected_torque, atol=1e-8)
     assert F[1] > 0  # the hand rest holds the hand up
     assert out["arm.shoulder_elv.torque"][0] != 0.0 and out["arm.elv_angle.torque"][0] == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("name, side", [("kinarm-exo-4link+arm", "right"), ("kinarm-exo+arm", "left")])
+def test_weld_wrench_while_moving_is_the_dalembert_balance_of_the_arm(name, side):
+    """The weld's force and moment along a fast motion (mixed dynamics with the exact rates) against
+    d'Alembert's balance of the arm's six free coordinates, the bodies' accelerations and angular
+    momentum rates by differences of the numpy kinematics (tests/oracles/weld_wrench.py)."""
+    from armrobot.plant import channels
+
+    p = plant(name, side)
+    desc = p.description
+    pre = channels.robot_prefix(desc)
+
+    def robot(t):  # L1Ang, L2Ang (rad) and their first two derivatives
+        t = np.asarray(t, dtype=float)
+        return ({"L1Ang": 0.9 + 0.3 * np.sin(2.0 * t), "L2Ang": 1.6 + 0.35 * np.sin(1.4 * t + 0.3)},
+                {"L1Ang": 0.6 * np.cos(2.0 * t), "L2Ang": 0.49 * np.cos(1.4 * t + 0.3)},
+                {"L1Ang": -1.2 * np.sin(2.0 * t), "L2Ang": -0.686 * np.sin(1.4 * t + 0.3)})
+
+    if side == "left":  # the left side's L1Ang is mirrored: pi - the right's
+        base = robot
+        robot = lambda t: tuple({k: np.pi - v if i == 0 else -v for k, v in d.items()} for i, d in enumerate(base(t)))
+    t = np.linspace(0.0, 0.6, 61)
+    result, _ = motor_torques(p, t, *robot(t))
+    out = coupled_outputs(p, result)
+    independent = list(desc.independent_coordinates)
+    assembler = Assembler(p, independent)
+
+    def positions_at(time):
+        angles = robot(time)[0]
+        values = channels.coordinates_from_angles(desc, {pre + k: float(v) for k, v in angles.items()})
+        q, _ = assembler.positions(np.array([values[n] for n in independent]))
+        return dict(zip(p.names, q))
+
+    moved = []
+    for k in (10, 30, 55):
+        force, torque = oracle.weld_wrench(desc, positions_at, float(t[k]))
+        at_rest, _ = oracle.static_weld_wrench(desc, positions_at(float(t[k])))
+        F = np.array([out[f"interaction.force.{a}"][k] for a in "xyz"])
+        M = np.array([out[f"interaction.torque.{a}"][k] for a in "xyz"])
+        # measured 5.6e-9 to 1.7e-8 N and 3.8e-10 to 1.7e-9 N·m: the differences' rounding (δ = 0.5 ms)
+        np.testing.assert_allclose(F, force, rtol=0, atol=2e-7)
+        np.testing.assert_allclose(M, torque, rtol=0, atol=2e-8)
+        moved.append(np.abs(force - at_rest).max())
+    # the motion's own share, what a static balance misses: 0.37, 0.67 and 0.88 N (the vertical 10.87 N stays)
+    assert min(moved) > 0.3
 
 
 @pytest.mark.parametrize("robot, side", [("kinarm-exo-4link", "right"), ("kinarm-exo", "right"),

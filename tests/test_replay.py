@@ -72,6 +72,35 @@ def test_replay_with_an_arm_reports_the_hand_interaction_force(tmp_path):
     forces = {r["joint"]: r for r in result.rows if r["kind"] == "force"}
     assert set(forces) == {"x", "y", "z", "magnitude"}
     assert forces["magnitude"]["peak"] >= max(forces[a]["peak"] for a in "xyz") > 0
+    # the values: the plant FMU's force (forward dynamics in C) against the in-process inverse dynamics of
+    # the motion it made, and its vertical part against the virtual-work balance of the arm at rest in
+    # the same posture (a horizontal motion has no inertial moment about the horizontal axes)
+    import armrobot
+    from armrobot.models import library
+    from armrobot.plant import channels
+    from armrobot.plant.assembly import Assembler
+    from armrobot.plant.system import Plant
+
+    from .oracles import weld_wrench as oracle
+
+    t = read_trial(trial).time
+    times, parts = result.series["force"]
+    fmu = {a: np.interp(t, times, parts[a]) for a in "xyz"}
+    desc = library.model("kinarm-exo-4link+arm", "right", passive_moments=True)  # what arm="passive" builds
+    p = Plant(desc)
+    simulated = result.series["robot"]["simulated"]
+    inverse = armrobot.inverse(p, t, simulated)
+    assert np.abs(inverse["interaction.force.y"] - fmu["y"]).max() <= 1e-9  # measured 7.1e-14 N
+    for a in "xz":  # measured 0.026 and 0.042 N (median 2.3e-3 N): the spline's accelerations of a PD motion
+        assert np.abs(inverse[f"interaction.force.{a}"] - fmu[a]).max() <= 0.1, a
+    assembler = Assembler(p, list(desc.independent_coordinates))
+    for k in (100, t.size // 2, t.size - 100):
+        values = channels.coordinates_from_angles(desc, {f"robot.{n}": float(v[k]) for n, v in simulated.items()})
+        q, _ = assembler.positions(np.array([values[n] for n in desc.independent_coordinates]))
+        force, _ = oracle.static_weld_wrench(desc, dict(zip(p.names, q)))
+        # 11.44 N (10.87 N without passive moments), measured 1.6e-9 N apart
+        assert fmu["y"][k] == pytest.approx(force[1], abs=2e-8)
+    assert forces["y"]["peak"] == pytest.approx(11.443, abs=1e-3) and forces["magnitude"]["peak"] < 11.5
 
 
 def _in_process_forward_step(trial, plant, chain) -> dict:
