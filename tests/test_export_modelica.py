@@ -5,15 +5,22 @@ every MSL class the code references exists in MSL 4.0.0 and every modifier names
 component of its class (MSL 4.0.0's API as data); masses, centres of mass, inertias, joint
 axes, frame offsets and force-element parameters read back from the parsed code equal the
 description's, and the chain the code describes puts every body where the description does
-at the assembled neutral pose, with every loop closed. Deliberately broken exports are
-caught. rumoca (a Modelica compiler) flattens the richest variants against the MSL sources
+at the assembled neutral pose, with every loop closed; the world's gravity, every actuator's drive
+and rotor, passive moment and friction are on their own coordinate's joint with the description's
+sign and parameters, and the force elements' laws are models/forces.py's. Deliberately broken
+exports are caught. rumoca (a Modelica compiler) flattens the richest variants against the MSL sources
 and finds them balanced. The MSL data live outside the repository: the tests that need them
 skip with a message when they are absent ($ARMROBOT_MSL or <checkout>/../shared/msl).
+
+What stays unchecked, since no tool here simulates MSL MultiBody: MSL's own components (the
+Revolute's, Body's and World's equations), the export's initialisation and its dynamics in time;
+the flat export of the same equations is simulated against the plant (tests/test_modelica_flat.py).
 """
 
 from __future__ import annotations
 
 import functools
+import math
 import shutil
 
 import numpy as np
@@ -38,8 +45,9 @@ BUNDLED = [(m, s) for m in ("kinarm-exo", "kinarm-exo-4link", "arm", "kinarm-exo
 IDS = [f"{m}-{s}" for m, s in BUNDLED]
 PACKAGE = "KinarmPlant"
 MSL = M.msl_root()
-needs_msl = pytest.mark.skipif(MSL is None, reason="MSL 4.0.0 API data not found: set ARMROBOT_MSL to the folder "
-                                                   "holding msl-4.0.0-api.json (and MSL-4.0.0/)")
+needs_msl = pytest.mark.skipif(MSL is None, reason="MSL 4.0.0 API data not found (ARMROBOT_MSL or <checkout>/../shared/msl, "
+                                                   "outside the repository): set ARMROBOT_MSL to the folder holding "
+                                                   "msl-4.0.0-api.json (and MSL-4.0.0/)")
 
 
 @functools.lru_cache(maxsize=None)
@@ -227,6 +235,76 @@ def test_signal_equations_give_the_fmus_values(exported, name, side):
     assert {k for k in code if not k.startswith("interaction.")} == set(fmu)
     for k, v in fmu.items():
         assert code[k] == pytest.approx(v, abs=1e-12), k
+
+
+def _connections(plant) -> set[frozenset]:
+    return {frozenset((str(e.left), str(e.right))) for e in plant.equations if isinstance(e, M.ast.ConnectClause)}
+
+
+def _element_law(components: str, model: str) -> str:
+    """The right-hand side of ``tau = ...;`` in model `model` of Components.mo's text."""
+    import re
+
+    block = components[components.index(f"model {model} "):components.index(f"end {model};")]
+    return re.search(r"^\s*tau = (.+);$", block, re.M)[1]
+
+
+@pytest.mark.parametrize("name,side", [(m, s) for m, s in BUNDLED if m != "arm"],
+                         ids=[i for i in IDS if not i.startswith("arm-")])
+def test_gravity_actuators_and_force_elements_term_by_term(tmp_path, name, side):
+    """What the read-back leaves out, term by term against the description: the world's gravity;
+    each actuator's drive and rotor on its own coordinate's joint (axis and support), its torque the
+    FMU input times the coefficient of the angle it is conjugate to (-1 on the left: L1Ang = pi -
+    shoulder); each passive moment and friction (added here) on its joint, flange_b on the axis,
+    with its parameters; and the two force elements' laws in Components.mo, as MSL's compliant
+    elements act (the joint feels -tau), evaluated against models/forces.py's at sample states."""
+    from dataclasses import replace
+
+    from armrobot.models.forces import JointFriction, PassiveMoment
+
+    base = description(name, side)
+    desc = replace(base, frictions=tuple(JointFriction(f"{a.name}_friction", a.coordinate, 0.03 + 0.01 * k, 0.02, 0.04)
+                                          for k, a in enumerate(base.actuators[:2])))
+    folder = tmp_path / PACKAGE
+    export_modelica(desc, folder)
+    plant = M.find_plant(folder)
+    found, links = M.by_comment(plant), _connections(plant)
+    world = M.modifiers(found["gravity of the description"][1])
+    assert np.asarray(M.value(world["n"]), float) * float(M.value(world["g"])) == pytest.approx(desc.gravity, abs=1e-15)
+    joint = {c.name: found[next(k for k in found if k.startswith("coordinate") and f"'{c.name}'" in k)][0]
+             for j in desc.joints for c in j.coordinates}
+    equations = {str(e.left): e.right for e in plant.equations if isinstance(e, M.ast.Equation)}
+    inputs = {v.name for v in interface({"arm": "active" if "+arm" in name else "none", "side": side})
+              if v.causality == "input"}
+    for a in desc.actuators:
+        drive, j = found[f"actuator '{a.name}'"][0], joint[a.coordinate]
+        assert {frozenset((f"{drive}.flange", f"{j}.axis")), frozenset((f"{drive}.support", f"{j}.support"))} <= links
+        if a.rotor_inertia:
+            assert frozenset((f"{found[f'actuator {a.name!r} rotor'][0]}.flange_a", f"{j}.axis")) in links
+        fmu = f"robot.motor{a.channel[1]}.tau" if a.channel else f"{a.name}.tau"
+        assert fmu in inputs, a.name
+        weight = desc.output(a.conjugate_output).terms[a.coordinate] if a.conjugate_output else 1.0
+        assert weight == (-1.0 if side == "left" and a.channel else 1.0)  # the mirror: a global angle is pi - a
+        assert M.evaluate(equations[f"{drive}.tau"], {fmu: 1.0}) == weight, a.name
+    elements = [(m, "passive moment") for m in desc.passive_moments] + [(f, "friction") for f in desc.frictions]
+    assert len(desc.frictions) == 2 and (len(desc.passive_moments) > 0) == ("+arm" in name)
+    for m, kind in elements:
+        element, j = found[f"{kind} '{m.name}'"][0], joint[m.coordinate]
+        assert {frozenset((f"{element}.flange_a", f"{j}.support")), frozenset((f"{element}.flange_b", f"{j}.axis"))} <= links
+        mods = M.modifiers(found[f"{kind} '{m.name}'"][1])
+        fields = ("viscous", "coulomb", "smoothing") if kind == "friction" else (
+            "q_low", "q_high", "k_low", "k_high", "rate", "damping")
+        assert [M.value(mods[k]) for k in fields] == [getattr(m, k) for k in fields], m.name
+    components = (folder / "Components.mo").read_text()
+    laws = {PassiveMoment: _element_law(components, "PassiveMoment"), JointFriction: _element_law(components, "JointFriction")}
+    samples = [PassiveMoment("p", "q", -0.3, 1.9, 0.7, 1.3, 6.0, 0.05), JointFriction("f", "q", 0.04, 0.02, 0.05)]
+    for element in samples:
+        law = laws[type(element)]
+        for q, w in ((-0.2, 0.3), (1.8, -0.7), (0.5, 0.01)):
+            env = {"exp": math.exp, "tanh": math.tanh, "phi_rel": q, "w_rel": w,
+                   **{k: getattr(element, k) for k in vars(element) if k not in ("name", "coordinate")}}
+            on_the_joint = -eval(law, {"__builtins__": {}}, env)  # our own generated text, not a user's file
+            assert on_the_joint == pytest.approx(element.moment(q, w), rel=1e-14, abs=1e-15), (type(element), q, w)
 
 
 # -- broken exports are caught --------------------------------------------------------------------
