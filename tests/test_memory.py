@@ -118,3 +118,68 @@ def test_passive_arm_fmu_instances_leave_no_exudyn_objects(tmp_path, plant):
         tracemalloc.stop()
     # before the fix: ~100 blocks a cycle (6 passive moments × 2 systems × their arguments)
     assert grown < 20, f"{grown} blocks allocated by Exudyn's Python code survived 4 instances"
+
+
+def _heap_in_use() -> int | None:
+    """Bytes the C allocator (glibc's mallinfo2) has handed out and not got back, after a collection;
+    None where there is no mallinfo2. Not the resident size: freed memory counts as freed at once."""
+    import ctypes
+    import ctypes.util
+
+    class MallInfo2(ctypes.Structure):
+        _fields_ = [(n, ctypes.c_size_t) for n in ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks",
+                                                    "fsmblks", "uordblks", "fordblks", "keepcost")]
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c"))
+        libc.mallinfo2.restype = MallInfo2
+    except (OSError, AttributeError, TypeError):
+        return None
+    gc.collect()
+    info = libc.mallinfo2()
+    return info.uordblks + info.hblkhd
+
+
+def test_the_native_kernel_frees_every_plant_and_a_long_run_allocates_nothing(monkeypatch):
+    """The in-process C plant (plant/native/reduced.c): 200 plants built and dropped free their 200
+    handles, and the heap ends where it began; 200 forward runs of 2000 steps (400 000 RK4 steps in
+    C, the arm's wrench model loaded) leave it where it was. An instance holds ~13 kB: a lost one
+    per cycle would add 2.5 MB, its smallest array (~500 bytes) 100 kB, a byte lost per step 400 kB."""
+    import armrobot
+    from armrobot.plant import c_plant
+    from armrobot.plant.reduced_plant import reduced_forward, use
+    from armrobot.plant.replay import initial_state
+
+    lib = c_plant.library()
+    assert lib is not None
+    plant = Plant(model(PASSIVE))
+    use(plant)
+    freed, free = [], lib.reduced_free
+    monkeypatch.setattr(lib, "reduced_free", lambda handle: (freed.append(handle), free(handle)))
+    c_plant.CPlant(ReducedStepper(plant.reduced), lib)  # first-use caches
+    gc.collect()
+    freed.clear()
+    start = _heap_in_use()
+    if start is None:
+        pytest.skip("no glibc mallinfo2 to read the C heap with")
+    made = []
+    for _ in range(200):
+        made.append(c_plant.CPlant(ReducedStepper(plant.reduced), lib)._handle)  # dropped at once
+    grown = _heap_in_use() - start
+    assert freed == made  # each handle freed as its plant went
+    # measured 1.5 to 2.5 kB (Python's own caches); a lost block of 160 bytes a plant would show
+    assert grown < 32 * 1024, f"{grown} bytes still allocated after 200 C plants were dropped"
+
+    t = np.linspace(0.0, 2.0, 2001)
+    angles = {"L1Ang": 0.2 + 0.3 * np.sin(2.0 * t), "L2Ang": 1.6 + 0.35 * np.sin(1.4 * t + 0.3)}
+    torques = armrobot.inverse(plant, t, angles)
+    loads = {f"robot.motor{k}": torques[f"motor{k}_torque"] for k in (1, 2)}
+    q0, v0 = initial_state(plant, {k: v[0] for k, v in angles.items()}, {"L1Ang": 0.6, "L2Ang": 0.49 * np.cos(0.3)})
+    first = reduced_forward(plant.reduced, t, loads, q0, v0, 1e-3)
+    start = _heap_in_use()
+    same = 0
+    for _ in range(200):
+        same += np.array_equal(reduced_forward(plant.reduced, t, loads, q0, v0, 1e-3).q, first.q)
+    grown = _heap_in_use() - start
+    assert same == 200 and np.ptp(first.q[:, plant.index["robot.shoulder"]]) > 0.5
+    assert grown < 32 * 1024, f"{grown} bytes still allocated after 400 000 steps in C"  # measured 0 B
