@@ -64,7 +64,7 @@ def test_inverse_then_forward_through_files(tmp_path, capsys, side):
     assert list(a.channels) == [f"{pre}_L1Ang", f"{pre}_L2Ang", "shoulder_angle", "elbow_angle"]
     for k in ("L1Ang", "L2Ang"):
         err = np.degrees(np.sqrt(np.mean((a.get(f"{pre}_{k}") - reach[f"{pre}_{k}"]) ** 2)))
-        assert err <= 1e-3
+        assert err <= 2.5e-4  # measured 2.4e-5 deg (L1Ang), 6.3e-6 deg (L2Ang), both sides: the spline
 
 
 def test_roundtrip_all_covers_every_robot_model_within_its_tolerance(capsys):
@@ -219,7 +219,10 @@ def test_study_convention_round_trip(tmp_path):
     out = tmp_path / "angles.csv"
     assert main(["forward", "--model", "kinarm-exo-4link", "--torques", str(outs["study"]), "--trial", str(study),
                  "--convention", "study", "--out", str(out)]) == 0
-    assert np.degrees(np.abs(csvfile.read(out).get("Right_L1Ang") - m1).max()) < 1e-3
+    back = csvfile.read(out)
+    # measured 7.5e-5 deg (L1Ang) and 3.3e-5 deg (L2Ang) at worst over the reach
+    assert np.degrees(np.abs(back.get("Right_L1Ang") - m1).max()) < 7.5e-4
+    assert np.degrees(np.abs(back.get("Right_L2Ang") - m2).max()) < 3.5e-4
 
 
 def test_coupled_model_dof_and_arm_outputs(tmp_path, capsys):
@@ -236,3 +239,25 @@ def test_coupled_model_dof_and_arm_outputs(tmp_path, capsys):
                  "interaction.hand.torque.z"):
         assert name in columns
     np.testing.assert_allclose(columns["arm.shoulder_elv"], np.pi / 2)
+    # the values: the arm's elbow turns with the robot's (on its axis: elbow = L2Ang - L1Ang) and its
+    # elevation plane with the upper link (L1Ang), to the spline's smoothing of the 50 Hz samples
+    # (measured 4.9e-6 and 1.2e-5 rad); the passive arm joints carry no torque, the locked elevation its
+    # lock's reaction; the hand rest carries the arm's weight, the virtual-work balance's 10.87 N
+    l1, l2 = reach["Right_L1Ang"][::20], reach["Right_L2Ang"][::20]
+    assert np.abs(columns["arm.elbow_flexion"] - (l2 - l1)).max() < 5e-5
+    assert np.abs(columns["arm.elv_angle"] - l1).max() < 1e-4
+    for joint in ("elv_angle", "shoulder_rot", "elbow_flexion", "pro_sup", "deviation", "flexion"):
+        assert np.abs(columns[f"arm.{joint}.torque"]).max() < 1e-9, joint
+    assert np.abs(columns["arm.shoulder_elv.torque"]).min() > 0.1
+    from armrobot.plant import channels
+    from armrobot.plant.assembly import Assembler
+    from armrobot.plant.system import Plant
+
+    from .oracles import weld_wrench
+
+    desc = model("kinarm-exo-4link+arm")
+    p = Plant(desc)
+    values = channels.coordinates_from_angles(desc, {"robot.L1Ang": l1[0], "robot.L2Ang": l2[0]})
+    q, _ = Assembler(p, list(values)).positions(np.array(list(values.values())))
+    force, _ = weld_wrench.static_weld_wrench(desc, dict(zip(p.names, q)))
+    assert columns["interaction.force.y"] == pytest.approx(np.full(l1.size, force[1]), abs=1e-6)  # the motion is horizontal

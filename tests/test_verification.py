@@ -49,8 +49,19 @@ def test_full_bundled_run_meets_the_bounds(tmp_path, capsys):
         for j in ("shoulder", "elbow"):
             s = summary["verification"][c][j]
             assert s["rmse"]["n"] == 24
-            assert s["rmse"]["mean"] <= 0.01 and s["r"]["mean"] >= 0.9995  # the study: 0.05–0.27°, R = 1.00
-    for j in ("shoulder", "elbow"):
+            # measured RMSE 3.9e-4 deg (shoulder) and 5.5e-4 deg (elbow) in every condition, R = 1 - 1.2e-7
+            # at worst (the study: 0.05-0.27 deg, R = 1.00): the spline's smoothing of the encoder's steps
+            assert s["rmse"]["mean"] <= 3e-3 and s["r"]["mean"] >= 1.0 - 1e-6, (c, j)
+    # Table 5, the validation (torques, N·m): the nominal model without the truth's friction and passive
+    # moments against the recorded commands, measured on the bundled (seeded, bit-for-bit regenerated) set
+    table5 = {("1", "shoulder"): (0.04399, 0.99161), ("1", "elbow"): (0.02810, 0.99594),
+              ("2", "shoulder"): (0.08738, 0.98534), ("2", "elbow"): (0.03972, 0.96978)}
+    for (c, j), (rmse, r) in table5.items():
+        s = summary["validation"][c][j]
+        assert s["rmse"]["n"] == 24
+        assert s["rmse"]["mean"] == pytest.approx(rmse, rel=2e-3), (c, j)
+        assert 1.0 - s["r"]["mean"] == pytest.approx(1.0 - r, rel=2e-3), (c, j)
+    for j in ("shoulder", "elbow"):  # the passive moments of condition 2 are what the nominal model lacks most
         assert summary["validation"]["1"][j]["rmse"]["mean"] < summary["validation"]["2"][j]["rmse"]["mean"]
     rows = (out / "trials.csv").read_text().splitlines()
     assert rows[0] == "file,condition,kind,joint,rmse,pct_rmse,r" and len(rows) == 1 + 96 * 2 + 48 * 2
