@@ -227,12 +227,17 @@ def test_a_controller_fmu_runs_in_an_importer_without_python(built, tmp_path):
 
     twin, path = built["pd", 2]
     fmu = C.Unpacked(path, tmp_path / "pd")
-    plan = C.Plan(inputs={"robot.motor1.phi": ("sin", 0.3, 1.0), "robot.motor2.phi": ("cos", 0.1, 1.0)},
-                  outputs=["robot.motor1.tau", "robot.motor2.tau"], steps=200, h=0.001)
+    # the angles and the rates driven (none left at zero, where an FMU ignoring them would still agree)
+    waves = {"robot.motor1.phi": ("sin", 0.3, 1.0), "robot.motor2.phi": ("cos", 0.1, 1.0),
+             "robot.motor1.w": ("cos", 0.8, 0.5), "robot.motor2.w": ("tri", 0.5, 0.2)}
+    plan = C.Plan(inputs=waves, outputs=["robot.motor1.tau", "robot.motor2.tau"], steps=200, h=0.001)
     done = C.run(C.build_importer("x86_64-linux", tmp_path), "x86_64-linux", fmu, plan, env={})
     assert done.python_modules == []
-    for k, (t, phi1, phi2, tau1, tau2) in enumerate(done.rows[1:]):  # after step k: the law at t_k+1
-        assert t == (k + 1) * plan.h and phi1 == 0.3 * math.sin(2 * math.pi * (k * plan.h))
-        expected = twin.step(t, {"robot.motor1.phi": phi1, "robot.motor1.w": 0.0, "robot.motor2.phi": phi2,
-                                 "robot.motor2.w": 0.0})
+    rates = []
+    for k, (t, *values, tau1, tau2) in enumerate(done.rows[1:]):  # after step k: the law at t_k+1
+        inputs = dict(zip(waves, values))
+        assert t == (k + 1) * plan.h and inputs["robot.motor1.phi"] == 0.3 * math.sin(2 * math.pi * (k * plan.h))
+        expected = twin.step(t, inputs)
         assert [tau1, tau2] == pytest.approx([expected["robot.motor1.tau"], expected["robot.motor2.tau"]], abs=1e-12)
+        rates.append((inputs["robot.motor1.w"], inputs["robot.motor2.w"]))
+    assert np.ptp(np.array(rates), axis=0).min() > 0.1  # the rates moved: the law's kd term was exercised

@@ -30,14 +30,15 @@ def plant(tmp_path_factory):
     return build_fmu("kinarm-exo-4link", tmp_path_factory.mktemp("replay") / "plant.fmu")
 
 
-def test_pd_replay_of_the_condition_1_trials_tracks_within_half_a_degree(plant, tmp_path, capsys):
+def test_pd_replay_of_the_condition_1_trials_tracks_within_a_tenth_of_a_degree(plant, tmp_path, capsys):
     assert len(CONDITION_1) == 24
     out = tmp_path / "replay"
     assert main(["replay", *map(str, CONDITION_1), "--plant", str(plant), "--controller", "pd", "--out", str(out)]) == 0
     rows = list(csv.DictReader((out / "trials.csv").open()))
     tracking = [r for r in rows if r["kind"] == "tracking"]
-    assert len(tracking) == 48 and max(float(r["rmse"]) for r in tracking) < 0.5
-    assert min(float(r["r"]) for r in tracking) > 0.999
+    # measured RMSE 0.0047 to 0.063 deg, R 1 - 4.9e-5 at worst (the default PD gains on the bundled trials)
+    assert len(tracking) == 48 and max(float(r["rmse"]) for r in tracking) < 0.1
+    assert min(float(r["r"]) for r in tracking) > 1.0 - 5e-4
     torques = [r for r in rows if r["kind"] == "torque"]
     assert {r["joint"] for r in torques} == {"robot.motor1", "robot.motor2"}
     assert all(float(r["peak"]) >= float(r["rms"]) > 0 for r in torques) and all(r["rmse"] == "" for r in torques)
@@ -156,7 +157,7 @@ def test_the_readme_controller_example_replays_a_trial(plant, tmp_path, monkeypa
     assert main(["replay", str(CONDITION_1[0]), "--plant", str(plant), "--controller", "my_controller:Stiff",
                  "--out", str(out)]) == 0
     tracking = [r for r in csv.DictReader((out / "trials.csv").open()) if r["kind"] == "tracking"]
-    assert max(float(r["rmse"]) for r in tracking) < 0.5
+    assert max(float(r["rmse"]) for r in tracking) < 0.1  # measured 0.0049 and 0.018 deg
     assert (out / "condition1_replay.png").exists()
 
 
