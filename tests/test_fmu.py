@@ -534,3 +534,32 @@ def test_every_output_equals_an_independent_evaluation_of_the_same_state(fmus):
         # measured 2.8e-9 N and 1.1e-9 N·m: the assembled positions' 1.6e-13 rad through the multipliers
         assert out[f"interaction.force.{axis}"] == pytest.approx(F, abs=3e-8), axis
         assert out[f"interaction.torque.{axis}"] == pytest.approx(M, abs=1e-8), axis
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_arm_torque_inputs_act_as_the_motor_torques_of_the_same_virtual_work(fmus, fmi):
+    """The active FMU's arm torques against the robot's own inputs, not through loads_from_outputs: on
+    the coupled 4-link the arm's elevation plane turns with the upper link (elv_angle = L1Ang + c) and
+    its elbow with the robot's (elbow_flexion = L2Ang - L1Ang + c), so by virtual work torques (e, f)
+    on them are the motor torques (e - f, f) (each conjugate to its Kinarm angle)."""
+    runs = []
+    for arm, motors in (((0.4, -0.25), (0.0, 0.0)), ((0.0, 0.0), (0.4 + 0.25, -0.25))):
+        f = Instance(fmus[fmi, "active"])
+        rows = []
+        for k in range(40):
+            t1, t2 = torque(k * H)
+            f.set("arm.elv_angle.tau", arm[0])
+            f.set("arm.elbow_flexion.tau", arm[1])
+            f.set("robot.motor1.tau", t1 + motors[0])
+            f.set("robot.motor2.tau", t2 + motors[1])
+            f.fmu.doStep(k * H, H)
+            rows.append(f.get("robot.motor1.phi", "robot.motor2.phi", "arm.elbow_flexion.phi", "arm.elv_angle.w"))
+        f.close()
+        runs.append(np.array(rows))
+    alone = Instance(fmus[fmi, "active"])
+    plain = alone.run(steps=40)
+    alone.close()
+    pushed, same = runs
+    assert np.abs(pushed[:, :2] - plain[:, :2]).max() > 0.1  # rad: the arm's torques move the robot (0.15 rad)
+    # measured 1.4e-17 apart (rad, rad/s): the same generalised loads, summed in another order
+    assert np.abs(pushed - same).max() <= 1e-13
