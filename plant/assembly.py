@@ -149,7 +149,7 @@ class Assembler:
         for check in self.plant.description.branch_checks:
             off = angle_value(check, values)
             off = float(np.arctan2(np.sin(off), np.cos(off)))
-            if abs(off) > self.BRANCH_TOLERANCE:
+            if abs(off) > max(self.BRANCH_TOLERANCE, self.BRANCH_PER_METRE * self.tolerance):
                 return f"branch check {check.name!r} off by {off:.3g} rad (a loop folded onto its other branch)"
         for i, c in enumerate(self.plant.coordinates):
             if c.range is not None and not c.range[0] - 1e-9 <= q[i] <= c.range[1] + 1e-9:
@@ -160,6 +160,10 @@ class Assembler:
 
     ORIENTATION_TOLERANCE = 1e-8  # rad; a converged weld is ~1e-12 off
     BRANCH_TOLERANCE = 1e-6  # rad
+    # a loop closed to `tolerance` (m) leaves its angles off by up to tolerance / lever: 20 rad/m covers
+    # levers down to 5 cm; a folded branch is off by twice its distance from the dead centre, at least
+    # 2 deg (0.035 rad), above the 0.02 rad this allows at the loosest tolerance an FMU takes (1e-3 m)
+    BRANCH_PER_METRE = 20.0
     CONTINUATION_STEP = 0.1
 
     def _newton(self, values: np.ndarray, q: np.ndarray, max_iterations: int) -> tuple[np.ndarray, AssemblyReport]:

@@ -563,3 +563,47 @@ def test_arm_torque_inputs_act_as_the_motor_torques_of_the_same_virtual_work(fmu
     assert np.abs(pushed[:, :2] - plain[:, :2]).max() > 0.1  # rad: the arm's torques move the robot (0.15 rad)
     # measured 1.4e-17 apart (rad, rad/s): the same generalised loads, summed in another order
     assert np.abs(pushed - same).max() <= 1e-13
+
+
+def test_solver_step_size_sets_the_error_with_rk4s_fourth_order(fmus):
+    """solver.step_size splits a 20 ms communication step into internal RK4 steps: against a run at
+    20 µs the error falls 16-fold per halving (measured 15.4 to 15.8, from 2.3e-8 rad at 20 ms)."""
+    def run(step_size: float, h: float = 0.02) -> np.ndarray:
+        f = Instance(fmus[2, "none"], parameters={"solver.step_size": step_size, "robot.shoulder.w_start": 2.0})
+        rows = []
+        for k in range(15):
+            f.set("robot.motor1.tau", 0.5 * math.sin(6.0 * k * h))
+            f.set("robot.motor2.tau", -0.3)
+            f.fmu.doStep(k * h, h)
+            rows.append(f.get("robot.motor1.phi", "robot.motor2.phi"))
+        f.close()
+        return np.array(rows)
+
+    reference = run(2e-5)
+    assert np.ptp(reference, axis=0).min() > 0.1  # rad: both motors move
+    errors = [np.abs(run(s) - reference).max() for s in (0.02, 0.01, 0.005)]
+    assert 1e-8 < errors[0] < 1e-7
+    for coarse, fine in zip(errors, errors[1:]):
+        assert 13.0 < coarse / fine < 18.0, errors
+
+
+def test_solver_assembly_tolerance_bounds_the_start_where_the_full_plant_assembles(fmus, full_plant_fmu):
+    """The stepping (full) plant assembles its parallelogram at the start to solver.assembly_tolerance
+    (m): its elbow is off the exact elbow = L2Ang - L1Ang by at most 20 rad/m times it (measured 8.1e-4
+    rad at 1e-3 m, 6.7e-6 at 1e-4 to 1e-6 m, 4.6e-12 at 1e-10, 8.9e-16 at 1e-14), and a loose tolerance
+    no longer reads as a folded parallelogram (it did for every tolerance from 1e-6 m up). The
+    reduced plant's exact map does not assemble: its start is the same at every tolerance."""
+    start = {"robot.shoulder.phi_start": 0.3, "robot.elbow.phi_start": 1.2}
+    names = ["robot.motor1.phi", "robot.motor2.phi", "robot.elbow.phi", "robot.hand.x", "robot.hand.y"]
+    errors, reduced = {}, []
+    for tolerance in (1e-3, 1e-4, 1e-6, 1e-10, 1e-14):
+        f = Instance(full_plant_fmu, parameters={**start, "solver.assembly_tolerance": tolerance})
+        a1, a2, elbow, *_ = f.get(*names)
+        f.close()
+        errors[tolerance] = abs(elbow - (a2 - a1))
+        assert errors[tolerance] <= 20.0 * tolerance, (tolerance, errors[tolerance])
+        g = Instance(fmus[2, "none"], parameters={**start, "solver.assembly_tolerance": tolerance})
+        reduced.append(g.get(*names))
+        g.close()
+    assert errors[1e-3] > 1e-4 and errors[1e-14] < 1e-14  # the tolerance acts where it is loose
+    assert all(r == reduced[0] for r in reduced) and reduced[0][2] == pytest.approx(1.2, abs=1e-15)
