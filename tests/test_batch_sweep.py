@@ -58,6 +58,41 @@ def test_a_friction_point_adds_its_torque_to_the_motor(tmp_path):
     np.testing.assert_allclose(d_elbow, 0.0, atol=1e-9)
 
 
+def test_a_rotor_inertia_point_adds_its_inertia_times_the_shoulder_acceleration(tmp_path):
+    """robot.MOTOR1_I: the rotor turns with the shoulder, so the shoulder torque TSHO = T1 - T2 grows by
+    ΔI · L1Ang'' (the acceleration here by differences of the smoothed recorded angle) and TELB not at all."""
+    from armrobot.data.files import read_trial
+
+    own = read_trial(TRIAL).metadata["robot_parameters"]["MOTOR1_I"]  # 0.0072 kg·m²
+    nominal = evaluate(TRIAL, conditions=(1,))
+    heavier = sweep.evaluate_point((TRIAL, "kinarm-exo", (1,), "own", (("robot.MOTOR1_I", 0.01),)))
+    d_shoulder = heavier.series["torque"]["shoulder"][1] - nominal.series["torque"]["shoulder"][1]
+    d_elbow = heavier.series["torque"]["elbow"][1] - nominal.series["torque"]["elbow"][1]
+    t = nominal.series["time"]
+    recorded = np.convolve(np.radians(nominal.series["angle"]["shoulder"][0]), np.ones(25) / 25, "same")
+    acceleration = np.gradient(np.gradient(recorded, t), t)[50:-50]
+    slope = float(d_shoulder[50:-50] @ acceleration / (acceleration @ acceleration))
+    # measured 0.002716 against ΔI = 0.0028: the moving average flattens the acceleration's peaks by 3 %
+    assert slope == pytest.approx(0.01 - own, rel=0.06)
+    np.testing.assert_allclose(d_elbow, 0.0, atol=1e-12)
+
+
+def test_subject_mass_points_scale_the_arms_share_of_the_torque(tmp_path):
+    """subject.mass at a fixed height: every segment's mass and inertia scale with it (de Leva), so the
+    motor torques of condition 2 are affine in the mass (the robot's share and the passive moments stay):
+    60, 71 and 82 kg give equal steps, measured 4.4e-16 N·m apart, of 0.059 N·m (shoulder) per 22 kg."""
+    trial = str(bundled_dir() / "cond2_target1_out_rep1.c3d")
+    torques = {}
+    for mass in (60.0, 71.0, 82.0):
+        result = sweep.evaluate_point((trial, "kinarm-exo", (2,), "own", (("subject.mass", mass),)))
+        torques[mass] = {j: result.series["torque"][j][1] for j in ("shoulder", "elbow")}
+    for joint, moved in (("shoulder", 0.05), ("elbow", 0.03)):
+        light, middle, heavy = (torques[m][joint] for m in (60.0, 71.0, 82.0))
+        assert np.abs((middle - light) - (heavy - middle)).max() <= 1e-12, joint
+        assert np.abs(heavy - light).max() > moved, joint  # measured 0.059 and 0.037 N·m
+        assert np.sqrt(np.mean(heavy**2)) > np.sqrt(np.mean(light**2)), joint  # a heavier arm takes more torque
+
+
 def test_the_sweep_on_dask_writes_the_serial_table(tmp_path):
     spec = _spec(tmp_path, {"subject.mass": [60.0, 82.0]}, conditions=[2],
                  trials=[str(bundled_dir() / "cond2_target1_out_rep1.c3d")])
