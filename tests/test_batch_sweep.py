@@ -44,17 +44,28 @@ def test_friction_points_change_the_validation_not_the_verification(tmp_path, ca
     assert "point 1 (friction.motor1.viscous=0.2, subject.height=1.7)" in capsys.readouterr().out
 
 
+def _torque_change(name: str, value: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A condition-1 point against the nominal model on TRIAL: the changes of the shoulder and elbow
+    torques, the time, and the recorded shoulder angle under a 25-sample moving average (rad), which
+    takes out the encoder's steps."""
+    nominal = evaluate(TRIAL, conditions=(1,))
+    point = sweep.evaluate_point((TRIAL, "kinarm-exo", (1,), "own", ((name, value),)))
+    d_shoulder, d_elbow = (point.series["torque"][j][1] - nominal.series["torque"][j][1] for j in ("shoulder", "elbow"))
+    recorded = np.convolve(np.radians(nominal.series["angle"]["shoulder"][0]), np.ones(25) / 25, "same")
+    return d_shoulder, d_elbow, nominal.series["time"], recorded
+
+
+def _slope(change: np.ndarray, regressor: np.ndarray) -> float:
+    """Least-squares slope of `change` on `regressor`, the 50 samples at each end left out."""
+    change, regressor = change[50:-50], regressor[50:-50]
+    return float(change @ regressor / (regressor @ regressor))
+
+
 def test_a_friction_point_adds_its_torque_to_the_motor(tmp_path):
     # independent of the table: the mixed-dynamics motor 1 torque grows by viscous · L1 rate
-    nominal = evaluate(TRIAL, conditions=(1,))
-    rubbing = sweep.evaluate_point((TRIAL, "kinarm-exo", (1,), "own", (("friction.motor1.viscous", 0.2),)))
-    d_shoulder = rubbing.series["torque"]["shoulder"][1] - nominal.series["torque"]["shoulder"][1]
-    d_elbow = rubbing.series["torque"]["elbow"][1] - nominal.series["torque"]["elbow"][1]
-    t = nominal.series["time"]
-    recorded = np.convolve(np.radians(nominal.series["angle"]["shoulder"][0]), np.ones(25) / 25, "same")
-    rate = np.gradient(recorded, t)[50:-50]  # a moving average takes out the encoder's steps; ends left out
-    slope = float(d_shoulder[50:-50] @ rate / (rate @ rate))  # TSHO = T1 - T2 grows by viscous · rate
-    assert slope == pytest.approx(0.2, rel=0.02)
+    d_shoulder, d_elbow, t, recorded = _torque_change("friction.motor1.viscous", 0.2)
+    rate = np.gradient(recorded, t)
+    assert _slope(d_shoulder, rate) == pytest.approx(0.2, rel=0.02)  # TSHO = T1 - T2 grows by viscous · rate
     np.testing.assert_allclose(d_elbow, 0.0, atol=1e-9)
 
 
@@ -64,16 +75,10 @@ def test_a_rotor_inertia_point_adds_its_inertia_times_the_shoulder_acceleration(
     from armrobot.data.files import read_trial
 
     own = read_trial(TRIAL).metadata["robot_parameters"]["MOTOR1_I"]  # 0.0072 kg·m²
-    nominal = evaluate(TRIAL, conditions=(1,))
-    heavier = sweep.evaluate_point((TRIAL, "kinarm-exo", (1,), "own", (("robot.MOTOR1_I", 0.01),)))
-    d_shoulder = heavier.series["torque"]["shoulder"][1] - nominal.series["torque"]["shoulder"][1]
-    d_elbow = heavier.series["torque"]["elbow"][1] - nominal.series["torque"]["elbow"][1]
-    t = nominal.series["time"]
-    recorded = np.convolve(np.radians(nominal.series["angle"]["shoulder"][0]), np.ones(25) / 25, "same")
-    acceleration = np.gradient(np.gradient(recorded, t), t)[50:-50]
-    slope = float(d_shoulder[50:-50] @ acceleration / (acceleration @ acceleration))
+    d_shoulder, d_elbow, t, recorded = _torque_change("robot.MOTOR1_I", 0.01)
+    acceleration = np.gradient(np.gradient(recorded, t), t)
     # measured 0.002716 against ΔI = 0.0028: the moving average flattens the acceleration's peaks by 3 %
-    assert slope == pytest.approx(0.01 - own, rel=0.06)
+    assert _slope(d_shoulder, acceleration) == pytest.approx(0.01 - own, rel=0.06)
     np.testing.assert_allclose(d_elbow, 0.0, atol=1e-12)
 
 
