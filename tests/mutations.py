@@ -6,11 +6,12 @@ Run by hand (it is not collected by pytest, and `make test` does not run it):
     .venv/bin/python tests/mutations.py --only friction-sign coriolis
 
 For each mutation it copies the checkout (its tracked and untracked, not ignored, files) to a
-scratch folder, makes the one small edit there, rebuilds the C plant of the copy when a C file
-is edited, and runs the mutation's chosen fast subset of the tests from the copy, with the
-copy's code imported in place of the checkout's (a ``sitecustomize`` on PYTHONPATH re-points
-the editable install's finder). The checkout itself is never edited: its files are hashed
-before and after, and the run stops if one changed. The subsets are first run unmutated (the
+scratch folder (once, at the start), makes the one small edit in a fresh copy of that, rebuilds
+the C plant of the copy when a C file is edited, and runs the mutation's chosen fast subset of
+the tests from the copy, with the copy's code imported in place of the checkout's (a
+``sitecustomize`` on PYTHONPATH re-points the editable install's finder). The checkout itself is
+never edited: the files the mutations edit are hashed before and after each, and the run stops
+if one changed. The subsets are first run unmutated (the
 baseline: they must pass, so that a failure is the mutation's). Then a table: the mutation,
 the file and line it edits, the tests that failed. Exit status 1 if a mutation went unseen.
 """
@@ -116,9 +117,10 @@ def checkout_files() -> list[str]:
     return [f for f in listed if f and (ROOT / f).is_file()]
 
 
-def digest(files: list[str]) -> str:
+def digest(paths: list[str]) -> str:
+    """A hash of the checkout's files that the mutations edit (in their copies only)."""
     h = hashlib.sha256()
-    for f in files:
+    for f in paths:
         h.update(f.encode() + b"\0" + (ROOT / f).read_bytes())
     return h.hexdigest()
 
@@ -130,15 +132,24 @@ def line_of(m: Mutation) -> int:
     return text[: text.index(m.old)].count("\n") + 1
 
 
-def make_copy(files: list[str], scratch: Path) -> Path:
+def snapshot(files: list[str], scratch: Path) -> Path:
+    """The checkout's files as they are now, with its built C plant, copied once: every mutation
+    starts from this copy, so that editing the checkout while the check runs changes nothing."""
+    pristine = scratch / "pristine"
+    for f in files:
+        (pristine / f).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / f, pristine / f)
+    for built in (ROOT / "plant").glob("_reduced_c*"):  # the unmutated C plant, rebuilt below if C changes
+        shutil.copy2(built, pristine / "plant" / built.name)
+    return pristine
+
+
+def make_copy(pristine: Path, scratch: Path) -> Path:
+    """A fresh copy of the snapshot to run in, and the sitecustomize that makes Python import it."""
     copy = scratch / "src"
     if copy.exists():
         shutil.rmtree(copy)
-    for f in files:
-        (copy / f).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(ROOT / f, copy / f)
-    for built in (ROOT / "plant").glob("_reduced_c*"):  # the unmutated C plant, rebuilt below if C changes
-        shutil.copy2(built, copy / "plant" / built.name)
+    shutil.copytree(pristine, copy)
     site = scratch / "site"
     site.mkdir(exist_ok=True)
     (site / "sitecustomize.py").write_text(SITE.format(original=str(ROOT), copy=str(copy)))
@@ -197,15 +208,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--keep", action="store_true", help="keep the scratch folder")
     args = parser.parse_args(argv)
     chosen = [m for m in MUTATIONS if not args.only or m.name in args.only]
-    files = checkout_files()
-    before = digest(files)
+    targets = sorted({m.path for m in chosen})
+    before = digest(targets)
     lines = {m.name: line_of(m) for m in chosen}
     scratch = Path(tempfile.mkdtemp(prefix="armrobot-mutations-"))
     rows = []
     try:
         env = environment(scratch)
+        pristine = snapshot(checkout_files(), scratch)
         if not args.no_baseline:
-            copy = make_copy(files, scratch)
+            copy = make_copy(pristine, scratch)
             imported_from(copy, env)
             subset = tuple(dict.fromkeys(t for m in chosen for t in m.tests))
             failed, seconds, tail = run_tests(copy, env, subset)
@@ -213,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
             if failed:
                 raise SystemExit(f"the unmutated subsets fail, a mutation's failures would mean nothing: {failed}")
         for m in chosen:
-            copy = make_copy(files, scratch)
+            copy = make_copy(pristine, scratch)
             target = copy / m.path
             target.write_text(target.read_text().replace(m.old, m.new, 1))
             if m.path.endswith((".c", ".h")):
@@ -222,8 +234,9 @@ def main(argv: list[str] | None = None) -> int:
             failed, seconds, tail = run_tests(copy, env, m.tests)
             rows.append((m, failed))
             print(f"{m.name}: {len(failed)} failed in {seconds:.0f} s ({tail})", flush=True)
-            if digest(files) != before:
-                raise SystemExit("the checkout changed during the run: stopped (it must never be edited)")
+            if digest(targets) != before:
+                raise SystemExit(f"a file the mutations edit changed in the checkout during the run: stopped "
+                                 f"(only its copies may be edited): {', '.join(targets)}")
     finally:
         if args.keep:
             print(f"scratch folder kept: {scratch}")
