@@ -84,8 +84,7 @@ def test_verify_returns_the_cli_summary_and_writes_like_it(tmp_path):
     files = armrobot.bundled_trials(condition=1)[:2]
     result = armrobot.verify(files)
     assert len(result.trials) == 2 and not result.failed
-    # the command's interactive report.html (armrobot.viewer) is not the result's to write
-    assert main(["verify", *map(str, files), "--out", str(tmp_path / "cli"), "--no-report"]) == 0
+    assert main(["verify", *map(str, files), "--out", str(tmp_path / "cli")]) == 0
     written = result.write(tmp_path / "api")  # the tables and figures, as the command writes them
     assert sorted(p.name for p in written) == sorted(p.name for p in (tmp_path / "cli").iterdir())
     assert [p.read_bytes() for p in written] == [(tmp_path / "cli" / p.name).read_bytes() for p in written]
