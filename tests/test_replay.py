@@ -30,14 +30,15 @@ def plant(tmp_path_factory):
     return build_fmu("kinarm-exo-4link", tmp_path_factory.mktemp("replay") / "plant.fmu")
 
 
-def test_pd_replay_of_the_condition_1_trials_tracks_within_half_a_degree(plant, tmp_path, capsys):
+def test_pd_replay_of_the_condition_1_trials_tracks_within_a_tenth_of_a_degree(plant, tmp_path, capsys):
     assert len(CONDITION_1) == 24
     out = tmp_path / "replay"
     assert main(["replay", *map(str, CONDITION_1), "--plant", str(plant), "--controller", "pd", "--out", str(out)]) == 0
     rows = list(csv.DictReader((out / "trials.csv").open()))
     tracking = [r for r in rows if r["kind"] == "tracking"]
-    assert len(tracking) == 48 and max(float(r["rmse"]) for r in tracking) < 0.5
-    assert min(float(r["r"]) for r in tracking) > 0.999
+    # measured RMSE 0.0047 to 0.063 deg, R 1 - 4.9e-5 at worst (the default PD gains on the bundled trials)
+    assert len(tracking) == 48 and max(float(r["rmse"]) for r in tracking) < 0.1
+    assert min(float(r["r"]) for r in tracking) > 1.0 - 5e-4
     torques = [r for r in rows if r["kind"] == "torque"]
     assert {r["joint"] for r in torques} == {"robot.motor1", "robot.motor2"}
     assert all(float(r["peak"]) >= float(r["rms"]) > 0 for r in torques) and all(r["rmse"] == "" for r in torques)
@@ -72,6 +73,35 @@ def test_replay_with_an_arm_reports_the_hand_interaction_force(tmp_path):
     forces = {r["joint"]: r for r in result.rows if r["kind"] == "force"}
     assert set(forces) == {"x", "y", "z", "magnitude"}
     assert forces["magnitude"]["peak"] >= max(forces[a]["peak"] for a in "xyz") > 0
+    # the values: the plant FMU's force (forward dynamics in C) against the in-process inverse dynamics of
+    # the motion it made, and its vertical part against the virtual-work balance of the arm at rest in
+    # the same posture (a horizontal motion has no inertial moment about the horizontal axes)
+    import armrobot
+    from armrobot.models import library
+    from armrobot.plant import channels
+    from armrobot.plant.assembly import Assembler
+    from armrobot.plant.system import Plant
+
+    from .oracles import weld_wrench as oracle
+
+    t = read_trial(trial).time
+    times, parts = result.series["force"]
+    fmu = {a: np.interp(t, times, parts[a]) for a in "xyz"}
+    desc = library.model("kinarm-exo-4link+arm", "right", passive_moments=True)  # what arm="passive" builds
+    p = Plant(desc)
+    simulated = result.series["robot"]["simulated"]
+    inverse = armrobot.inverse(p, t, simulated)
+    assert np.abs(inverse["interaction.force.y"] - fmu["y"]).max() <= 1e-9  # measured 7.1e-14 N
+    for a in "xz":  # measured 0.026 and 0.042 N (median 2.3e-3 N): the spline's accelerations of a PD motion
+        assert np.abs(inverse[f"interaction.force.{a}"] - fmu[a]).max() <= 0.1, a
+    assembler = Assembler(p, list(desc.independent_coordinates))
+    for k in (100, t.size // 2, t.size - 100):
+        values = channels.coordinates_from_angles(desc, {f"robot.{n}": float(v[k]) for n, v in simulated.items()})
+        q, _ = assembler.positions(np.array([values[n] for n in desc.independent_coordinates]))
+        force, _ = oracle.static_weld_wrench(desc, dict(zip(p.names, q)))
+        # 11.44 N (10.87 N without passive moments), measured 1.6e-9 N apart
+        assert fmu["y"][k] == pytest.approx(force[1], abs=2e-8)
+    assert forces["y"]["peak"] == pytest.approx(11.443, abs=1e-3) and forces["magnitude"]["peak"] < 11.5
 
 
 def _in_process_forward_step(trial, plant, chain) -> dict:
@@ -127,7 +157,7 @@ def test_the_readme_controller_example_replays_a_trial(plant, tmp_path, monkeypa
     assert main(["replay", str(CONDITION_1[0]), "--plant", str(plant), "--controller", "my_controller:Stiff",
                  "--out", str(out)]) == 0
     tracking = [r for r in csv.DictReader((out / "trials.csv").open()) if r["kind"] == "tracking"]
-    assert max(float(r["rmse"]) for r in tracking) < 0.5
+    assert max(float(r["rmse"]) for r in tracking) < 0.1  # measured 0.0049 and 0.018 deg
     assert (out / "condition1_replay.png").exists()
 
 
