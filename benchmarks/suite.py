@@ -138,8 +138,8 @@ def api_runs(name: str, span: float = 10.0, plant: str | None = None, repeat: in
 
 
 def fmpy_runs(path: Path, comm: float, read: bool = True, span: float = 1.0, inputs: list[str] | None = None,
-              values=_torques, reads: int | None = None) -> list[float]:
-    """CPU seconds of REPEAT runs of an FMU (FMI 2.0) in a bare fmpy loop over `span` (s) at
+              values=_torques, reads: int | None = None, repeat: int = REPEAT) -> list[float]:
+    """CPU seconds of `repeat` runs of an FMU (FMI 2.0) in a bare fmpy loop over `span` (s) at
     communication step `comm` (s): `values(t)` set on `inputs` (default: the plant's motor
     torques, sinusoidal), one doStep, every output read with `read` (`reads`: that many values,
     the outputs over again as needed: FMI allows a value reference more than once)."""
@@ -154,7 +154,7 @@ def fmpy_runs(path: Path, comm: float, read: bool = True, span: float = 1.0, inp
         outputs = (outputs * reads)[:reads]
     unzipped = extract(str(path))
     runs = []
-    for r in range(REPEAT):
+    for r in range(repeat):
         f = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
                       instanceName=f"b{r}")
         f.instantiate()
@@ -174,11 +174,9 @@ def fmpy_runs(path: Path, comm: float, read: bool = True, span: float = 1.0, inp
     return runs
 
 
-def importer_floor(folder: Path, reads: int, span: float = 1.0) -> float:
-    """Median µs per 1 ms communication step of fmpy driving a C FMU whose step does almost
-    nothing (armrobot's `pd` controller FMU), with the plant loop's calls: one setReal, one
-    doStep, one getReal of `reads` values (the plant's output count: fmpy's cost grows with it,
-    ~0.4 µs a value) — what any FMU costs in this importer."""
+def floor_fmu(folder: Path) -> tuple[Path, list[str]]:
+    """A C FMU whose step does almost nothing (armrobot's `pd` controller FMU) and its inputs: the
+    importer's floor, what any FMU costs in fmpy with the plant loop's calls."""
     from fmpy import read_model_description
 
     from armrobot.controllers.pd import PD
@@ -186,16 +184,23 @@ def importer_floor(folder: Path, reads: int, span: float = 1.0) -> float:
     from armrobot.verification.synthetic import bundled_dir
 
     trial = sorted(bundled_dir().glob("cond1_*.c3d"))[0]  # its recorded reach is the PD's reference
-    path = build_controller_fmu(PD(trial=str(trial)), folder / "floor_pd.fmu", fmi=2)
-    inputs = [v.name for v in read_model_description(str(path)).modelVariables if v.causality == "input"]
-    runs = fmpy_runs(path, H, True, span, inputs, lambda t: [0.01 * t] * len(inputs), reads)
-    return statistics.median(runs) / (span / H) * 1e6
+    path = build_controller_fmu(PD(trial=str(trial)), folder / "floor_pd.fmu", fmi=2, force=True)
+    return path, [v.name for v in read_model_description(str(path)).modelVariables if v.causality == "input"]
 
 
-def fmu(name: str, folder: Path, span: float = 1.0, kind: str = "full") -> dict:
+def floor_runs(floor: tuple[Path, list[str]], reads: int, span: float = 1.0, repeat: int = REPEAT) -> list[float]:
+    """µs per 1 ms step of the floor FMU in fmpy: one setReal, one doStep, one getReal of `reads`
+    values (the plant's output count: fmpy's own cost grows with it, ~0.4 µs a value)."""
+    path, inputs = floor
+    runs = fmpy_runs(path, H, True, span, inputs, lambda t: [0.01 * t] * len(inputs), reads, repeat)
+    return [r / (span / H) * 1e6 for r in runs]
+
+
+def fmu(name: str, folder: Path, floor: tuple[Path, list[str]], span: float = 1.0, kind: str = "full") -> dict:
     """Median µs per internal step of the plant FMU (with the `kind` plant inside) in fmpy at 1 ms
-    and 10 ms communication steps, with and without reading the outputs; for the reduced plant
-    (standalone, C) also its Python-hosted FMU at 1 ms."""
+    and 10 ms communication steps, with and without reading the outputs; its ratio to the `floor`
+    FMU's step reading as many values, the two run in turns (the median of REPEAT pairs); for the
+    reduced plant (standalone, C) also its Python-hosted FMU at 1 ms."""
     from fmpy import read_model_description
 
     from armrobot.fmu.builder import build_fmu
@@ -205,7 +210,11 @@ def fmu(name: str, folder: Path, span: float = 1.0, kind: str = "full") -> dict:
     per_step = lambda path, comm, read: statistics.median(fmpy_runs(path, comm, read, span)) / (span / H) * 1e6  # noqa: E731
     out = {f"{comm * 1e3:g}ms{'' if read else '_no_outputs'}": per_step(path, comm, read)
            for comm in (1e-3, 1e-2) for read in (True, False)}
-    out["outputs"] = sum(v.causality == "output" for v in read_model_description(str(path)).modelVariables)
+    out["outputs"] = reads = sum(v.causality == "output" for v in read_model_description(str(path)).modelVariables)
+    pairs = [(fmpy_runs(path, H, True, span, repeat=1)[0] / (span / H) * 1e6, floor_runs(floor, reads, span, 1)[0])
+             for _ in range(REPEAT)]
+    out["floor_1ms"] = statistics.median(f for _, f in pairs)
+    out["over_floor"] = statistics.median(a / f for a, f in pairs)
     if kind == "reduced":  # the FMU the standalone one replaces: the same reduced plant hosted in Python
         hosted = build_fmu(robot, folder / f"{name}_hosted.fmu", arm=arm, fmi=2, plant=kind, platforms="host",
                            runtime="python")
@@ -354,25 +363,22 @@ def main() -> None:
     if "--in-process" in sys.argv[1:]:
         return
     with tempfile.TemporaryDirectory() as folder:
-        floors = results["importer_floor_us"] = {}
+        floor = floor_fmu(Path(folder))
         print("importer floor: fmpy driving a C FMU that does almost nothing (the pd controller) at 1 ms, setReal + "
-              "doStep + getReal of as many values as the plant FMU has outputs (part of every FMU figure below)")
+              "doStep + getReal of as many values as the plant FMU has outputs, run in turns with each FMU")
         for kind in PLANTS:
             key = "fmu_us" if kind == "full" else "reduced_fmu_us"
             results[key] = {}
             for name in MODELS:
-                r = fmu(name, Path(folder), kind=kind)
+                r = fmu(name, Path(folder), floor, kind=kind)
                 results[key][name] = r
                 base = results["in_process_us" if kind == "full" else "reduced_in_process_us"][name]
                 share = (r["1ms"] - r["1ms_no_outputs"]) / r["1ms"]
-                if r["outputs"] not in floors:
-                    floors[r["outputs"]] = importer_floor(Path(folder), r["outputs"])
-                    print(f"importer floor, {r['outputs']} values read: {floors[r['outputs']]:6.1f} µs/step")
-                over = r["1ms"] / floors[r["outputs"]]
+                over = r["over_floor"]
                 aim = (f" (target {TARGET_OVER_FLOOR['+arm' in name]:g}, "
                        f"{verdict(over <= TARGET_OVER_FLOOR['+arm' in name])})" if kind == "reduced" else "")
                 print(f"FMU fmpy    {kind:7s} {name:22s} 1 ms {r['1ms']:8.1f} µs/step ({1e3 / r['1ms']:6.1f}× real "
-                      f"time, {over:4.2f}× the floor{aim}, {r['1ms'] / base:5.1f}× in process, outputs "
+                      f"time, {over:4.2f}× the floor of {r['floor_1ms']:.1f} µs{aim}, {r['1ms'] / base:5.1f}× in process, outputs "
                       f"{100 * share:3.0f} %), 10 ms {r['10ms']:8.1f} µs per 1 ms ({1e3 / r['10ms']:6.1f}× real time)")
                 if "1ms_python_hosted" in r:
                     hosted = r["1ms_python_hosted"]
