@@ -14,7 +14,6 @@ from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
-import jsonschema
 import numpy as np
 
 from armrobot.errors import DescriptionError, write_file
@@ -124,7 +123,8 @@ def _schema() -> dict:
     return _SCHEMA
 
 
-def _field_path(error: jsonschema.ValidationError) -> str:
+def _field_path(error) -> str:
+    """Where a jsonschema.ValidationError is, as ``joints[0].coordinates``."""
     path = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in error.absolute_path)
     return path.lstrip(".") or "(top level)"
 
@@ -136,6 +136,8 @@ def from_dict(d: dict, source: str = "<description>", schema: bool = True) -> Mo
     package wrote from a checked description (e.g. an FMU's embedded copy, unchanged); the
     construction rules are checked either way."""
     if schema:
+        import jsonschema  # here: a process that only reads descriptions it wrote need not load it
+
         validator = jsonschema.Draft202012Validator(_schema())
         errors = sorted(validator.iter_errors(d), key=lambda e: list(e.absolute_path))
         if errors:

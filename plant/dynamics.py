@@ -18,11 +18,11 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline
 
 from armrobot.errors import ArmrobotError
 
 from .assembly import Assembler, solve
+from .hermite import hermite
 from .motion import DEFAULT_CUTOFF_HZ, differentiate
 from armrobot.models.rules import tree_path
 
@@ -382,8 +382,7 @@ def forward_dynamics(plant: Plant, times: np.ndarray, loads: dict[str, np.ndarra
     t = t0 + h * np.arange(steps + 1)
     plant.recorded = (np.column_stack([t - t0, Q]), np.column_stack([t - t0, V]))
     check_trajectory(plant, t, Q, "forward dynamics")
-    spline = CubicHermiteSpline(t, Q, V, axis=0)
-    return Motion(times, spline(times), spline.derivative()(times))
+    return Motion(times, *hermite(t, Q, V, times))
 
 
 def check_loads(times: np.ndarray, loads: dict[str, np.ndarray]) -> None:

@@ -17,7 +17,6 @@ the extension only keeps the end samples away from the spline's boundary.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import solveh_banded
 
 from armrobot.errors import ArmrobotError
 
@@ -62,6 +61,8 @@ def smoothing_spline(x: np.ndarray, y: np.ndarray, lam: float) -> tuple[np.ndarr
     banded[2] = (h[:-1] + h[1:]) / 3.0 + lam * (A * A + B * B + C * C)
     banded[1, 1:] = h[1:-1] / 6.0 + lam * (B[:-1] * A[1:] + C[:-1] * B[1:])
     banded[0, 2:] = lam * (C[:-2] * A[2:])
+    from scipy.linalg import solveh_banded  # here: importing scipy costs a process ~0.5 s
+
     gamma = solveh_banded(banded, A * y[:-2] + B * y[1:-1] + C * y[2:])
     q_gamma = np.zeros_like(y)
     q_gamma[:-2] += A * gamma

@@ -17,11 +17,11 @@ import math
 from typing import Callable
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline
 
 from armrobot.errors import ArmrobotError
 
 from .dynamics import MixedResult, Motion, check_loads, check_ranges, check_trajectory, equal_steps, prescribed_series
+from .hermite import hermite
 from .motion import DEFAULT_CUTOFF_HZ
 from .reduced import ForceMap, NotReducible, ReducedEquations, _terms_function, derive
 from .stepping import SteppingPlant
@@ -305,8 +305,7 @@ def reduced_forward(reduced: ReducedPlant, times: np.ndarray, loads: dict[str, n
                 reduced.check(x, float(grid[0]) + (k + 1) * h, reduced.range_checks)
             except StepRefused as refused:
                 _refuse(reduced, grid, X[: k + 2], refused)
-    spline = CubicHermiteSpline(grid, X[:, :2], X[:, 2:], axis=0)
-    theta, w = spline(times), spline.derivative()(times)
+    theta, w = hermite(grid, X[:, :2], X[:, 2:], times)
     eq = reduced.equations
     reduced.plant.recorded = lambda: (np.column_stack([grid - grid[0], eq.coordinates_at(X[:, :2])]),
                                       np.column_stack([grid - grid[0], eq.rates_at(X[:, 2:])]))

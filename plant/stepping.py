@@ -32,8 +32,11 @@ import weakref
 from dataclasses import dataclass, field
 from typing import Callable
 
-import exudyn as exu
 import numpy as np
+
+from . import import_exudyn
+
+exu = import_exudyn()  # before exudyn's submodules: the fast build, no banner
 from exudyn.advancedUtilities import CreateSymbolicUserFunction
 from exudyn.itemInterface import (CoordinateSpringDamper, LoadCoordinate, MarkerBodyRigid, MarkerKinematicTreeRigid,
                                   MarkerNodeCoordinate, NodeGenericODE2, NodePointGround, ObjectGround,

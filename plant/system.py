@@ -17,8 +17,11 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Callable
 
-import exudyn as exu
 import numpy as np
+
+from . import import_exudyn
+
+exu = import_exudyn()  # before exudyn's submodules: the fast build, no banner
 from exudyn.itemInterface import (CoordinateConstraint, LoadCoordinate, MarkerBodyRigid, MarkerKinematicTreeRigid,
                                   MarkerNodeCoordinate, NodeGenericODE2, NodePointGround, ObjectGround,
                                   ObjectJointGeneric, ObjectKinematicTree)

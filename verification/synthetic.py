@@ -46,10 +46,6 @@ from armrobot.models.robots import kinarm_exo_4link
 from armrobot.models.robots.params import bundled
 
 from armrobot.plant import channels
-from armrobot.plant.control import closed_loop, variables
-from armrobot.plant.dynamics import forward_dynamics, mixed_dynamics
-from armrobot.plant.replay import initial_state
-from armrobot.plant.system import Plant
 
 SEED = 20261213
 VERSION = 1
@@ -146,6 +142,11 @@ def _kinarm(q, v, a):
 
 def simulate_trial(plan: TrialPlan, rng: np.random.Generator, session: dict, models) -> Trial:
     """Simulate one trial of the truth model and record it through the sensor model."""
+    from armrobot.plant.control import closed_loop, variables  # the engine here: bundled_dir() needs none of it
+    from armrobot.plant.dynamics import forward_dynamics, mixed_dynamics
+    from armrobot.plant.replay import initial_state
+    from armrobot.plant.system import Plant
+
     params = session["params"]
     robot_truth, coupled_truth, passive_truth = models
     neutral = (0.0, math.pi / 2)
@@ -212,6 +213,8 @@ def simulate_trial(plan: TrialPlan, rng: np.random.Generator, session: dict, mod
 
 def session_for(condition: int, rng: np.random.Generator, params) -> dict:
     """The per-condition session: calibration offsets and the friction estimate."""
+    from armrobot.plant.system import Plant
+
     offset = np.radians(rng.uniform(-1, 1, 2) * CALIBRATION_OFFSET_DEG)
     estimate = {m: JointFriction(f"{m}_estimate", m, v * (1 + rng.uniform(-1, 1) * FRICTION_ESTIMATE_ERROR),
                                  c * (1 + rng.uniform(-1, 1) * FRICTION_ESTIMATE_ERROR), FRICTION_SMOOTHING)
