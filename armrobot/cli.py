@@ -232,24 +232,26 @@ def cmd_verify(args) -> int:
     print(report.setup_line(args.robot, args.model, args.plant, args.via_fmu))
     if note:
         print(note)
-    good, failed = evaluate_trials(files, args.model, args.as_condition, conditions, args.side, args.robot,
-                                   args.plant, args.via_fmu, args.jobs, args.dask, bar_of("verify", "trial", len(files)))
-    batch.require_success(len(good), [r.error for r in failed], _nothing_evaluated(len(files), len(failed),
-                                                                                 conditions, out))
-    make_folder(out, f"--out {out}")
-    summary = summarise(good)
-    print()
-    for section in ("verification", "validation"):
-        if summary[section]:
-            print("\n".join(report.table(summary, section)))
-            print()
-    if args.via_fmu:
-        from armrobot.verification.via_fmu import comparison
-
-        print("\n".join(comparison(good)))
+    with batch.workers(args.jobs, args.dask) as pool:  # the trials', then the figures' (None: Dask's, then here)
+        good, failed = evaluate_trials(files, args.model, args.as_condition, conditions, args.side, args.robot,
+                                       args.plant, args.via_fmu, args.jobs, args.dask,
+                                       bar_of("verify", "trial", len(files)), view=not args.no_report, pool=pool)
+        batch.require_success(len(good), [r.error for r in failed], _nothing_evaluated(len(files), len(failed),
+                                                                                     conditions, out))
+        make_folder(out, f"--out {out}")
+        summary = summarise(good)
         print()
-    with stage("verify: tables and figures"):
-        written, stale = report.write_results(out, good, summary)
+        for section in ("verification", "validation"):
+            if summary[section]:
+                print("\n".join(report.table(summary, section)))
+                print()
+        if args.via_fmu:
+            from armrobot.verification.via_fmu import comparison
+
+            print("\n".join(comparison(good)))
+            print()
+        with stage("verify: tables and figures"):
+            written, stale = report.write_results(out, good, summary, pool and pool.run)
     print(f"{len(good)} trial(s) evaluated; wrote {written[0]}, {written[1]} and {len(written) - 2} figure(s) in {out}"
           + (f"; removed {len(stale)} figure(s) of the earlier run" if stale else ""))
     if not args.no_report:

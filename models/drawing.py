@@ -110,14 +110,27 @@ def draw(desc: ModelDescription, values: dict[str, float], path: str | Path, for
     :func:`armrobot.errors.write_file`: an existing file is kept unless `force`);
     `ghost` draws a second pose (e.g. the start of a reach) faintly beneath. Labels
     never overlap (:func:`place_labels`); returns their text boxes (pixels)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     path = Path(path)
     check_format(path)
     refuse_overwrite(path, force)
+    fig, boxes = top_view_figure(desc, values, title, ghost)
+    # complete or absent, folders created (errors.write_file); matplotlib tells the format by the
+    # temporary's extension, which is `path`'s
+    write_file(path, lambda temporary: fig.savefig(temporary, dpi=fig.dpi), force, path.suffix)
+    plt.close(fig)
+    return boxes
+
+
+def top_view_figure(desc: ModelDescription, values: dict[str, float], title: str | None = None,
+                    ghost: dict[str, float] | None = None) -> tuple[object, list[tuple[str, tuple[float, ...]]]]:
+    """:func:`draw`'s figure (matplotlib, Agg; the caller saves and closes it) and its labels' text boxes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     poses = body_poses(desc, values)
     labels: list[Label] = []  # placed last, once the layout is fixed
     markers: list[tuple[float, float]] = []  # joints, constraints, hand: labels keep off them too
@@ -185,9 +198,4 @@ def draw(desc: ModelDescription, values: dict[str, float], path: str | Path, for
     legend = _legend_clear_of(ax, handles, np.vstack([pixels, ax.transData.transform([lb.at for lb in labels])]),
                               half)
     taken = [Bbox.from_extents(x - half, y - half, x + half, y + half) for x, y in pixels]
-    boxes = place_labels(ax, labels, [legend.get_window_extent(fig.canvas.get_renderer())] + taken)
-    # complete or absent, folders created (errors.write_file); matplotlib tells the format by the
-    # temporary's extension, which is `path`'s
-    write_file(path, lambda temporary: fig.savefig(temporary, dpi=fig.dpi), force, path.suffix)
-    plt.close(fig)
-    return boxes
+    return fig, place_labels(ax, labels, [legend.get_window_extent(fig.canvas.get_renderer())] + taken)

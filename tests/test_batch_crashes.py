@@ -110,3 +110,37 @@ def test_a_job_killed_once_runs_again_and_every_job_gives_its_result(processes, 
     jobs = [(k, signal.SIGKILL if k == 2 else 0, str(tmp_path / "killed-once") if k == 2 else None) for k in range(5)]
     assert _run_guarded(jobs, processes) == [0, 1, 4, 9, 16]
     assert (tmp_path / "killed-once").exists()  # the job's first process was killed indeed
+
+
+def test_kept_workers_survive_a_killed_job_and_serve_the_next_batch():
+    """batch.workers: the pool a crash broke is replaced; every batch on it gives its results,
+    the killed job reported by crashed, and the later batch runs on (new) live workers."""
+    box: list = []
+
+    def batches():
+        with batch.workers(2) as pool:
+            first = pool.run(square_or_die, [(k, 0, None) for k in range(4)], crashed=_crashed)
+            broken = pool.run(square_or_die, [(k, signal.SIGKILL if k == 1 else 0, None) for k in range(4)],
+                              crashed=_crashed)
+            after = pool.run(square_or_die, [(k, 0, None) for k in range(5)], crashed=_crashed)
+            box.append((first, broken, after))
+
+    worker = threading.Thread(target=batches, daemon=True)
+    worker.start()
+    worker.join(HANG_GUARD)
+    assert box, "batches on kept workers did not return: they hang"
+    first, broken, after = box[0]
+    assert first == [0, 1, 4, 9] and after == [0, 1, 4, 9, 16]
+    assert broken[0] == 0 and broken[2:] == [4, 9] and broken[1].startswith("job 1: ") and "SIGKILL" in broken[1]
+
+
+def test_kept_workers_are_kept_between_batches():
+    with batch.workers(2) as pool:
+        first = set(pool.run(os_pid_job, [0, 1, 2, 3]))
+        second = set(pool.run(os_pid_job, [0, 1, 2, 3]))
+    assert first & second and len(first | second) <= 2  # processes of the first batch serve the second (a new pool: none)
+
+
+def os_pid_job(_) -> int:
+    """A job of these tests: the id of the process that runs it."""
+    return os.getpid()

@@ -97,3 +97,20 @@ def test_odd_files_do_not_stop_the_batch_and_angles_survive_missing_torques(tmp_
     assert "no_torque.c3d,1,angle,shoulder" in rows and ",torque," not in rows
     assert main(["verify", str(folder), "--out", str(out), "--conditions", "x"]) == 2
     assert "--conditions" in capsys.readouterr().err
+
+
+def test_the_report_side_of_verify_loads_no_engine():
+    """What verify's own process runs (the command, the trials' selection, tables, figures' jobs,
+    the replay report from results posed in the workers) imports neither Exudyn, scipy, jsonschema
+    nor matplotlib: those load in the worker processes, which need them."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "import armrobot.cli, armrobot.verification.batch, armrobot.verification.report, armrobot.viewer\n"
+            "from armrobot.verification.verification import trial_selection, summarise\n"
+            "files, _ = trial_selection(None)\n"
+            "print(len(files), *[m for m in ('exudyn', 'scipy', 'jsonschema', 'matplotlib') if m in sys.modules])\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["96"], done.stdout

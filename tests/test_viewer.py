@@ -24,8 +24,8 @@ from armrobot.plant.system import Plant
 from armrobot.verification.synthetic import bundled_dir
 from armrobot.viewer.page import comparison, page_data, Run
 from armrobot.viewer.runs import _run_columns, in_display_axes
+from armrobot.plant import reduced
 from armrobot.plant.reduced import NotReducible
-from armrobot.viewer import scene
 from armrobot.viewer.scene import TO_DISPLAY, Scene, full_coordinates
 
 TRIAL = bundled_dir() / "cond2_target1_out_rep1.c3d"
@@ -75,7 +75,7 @@ def test_full_coordinates_close_every_loop_and_equal_the_assembly(name, way, mon
         def not_reducible(desc):
             raise NotReducible("test")
 
-        monkeypatch.setattr(scene, "derive", not_reducible)
+        monkeypatch.setattr(reduced, "derive", not_reducible)  # what the scene asks for its exact map
     q = full_coordinates(plant, l1, l2)
     loops = loop_constraints(plant)
     assert max(np.abs(loops.residual(row)).max() for row in q) < 1e-9
@@ -230,3 +230,17 @@ def test_all_frames_at_once_equal_the_pose_of_each_frame(coupled):
     one_by_one = np.array([drawn.pose(desc, dict(zip(coupled.names, row))) for row in q])
     assert at_once.shape == one_by_one.shape == (len(q), sum(drawn.sizes), 3)
     assert np.abs(at_once - one_by_one).max() < 1e-13
+
+
+@pytest.mark.parametrize("robot", ["own", "kinarm-exo"])
+def test_a_verify_trials_run_posed_where_it_ran_equals_the_run_posed_on_a_new_plant(robot):
+    """TrialResult.view (posed in the trial's process, on the plant it was simulated on) is the
+    page data the report would make on a new plant of the same description, every condition."""
+    from armrobot.verification.verification import evaluate
+    from armrobot.viewer.runs import verification_run
+
+    for condition in (1, 2, 3, 4):
+        result = evaluate(bundled_dir() / f"cond{condition}_target3_in_rep2.c3d", robot=robot, view=True)
+        assert result.error is None and result.view is not None and result.view.model == result.series["model"]
+        assert page_data([result.view], "t") == page_data([verification_run(result)], "t")
+    assert evaluate(bundled_dir() / "cond1_target3_in_rep2.c3d", robot=robot).view is None  # asked for only

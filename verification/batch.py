@@ -19,6 +19,9 @@ armrobot installed. A worker lost mid-run has its jobs resubmitted by the schedu
 (each job is one task with a key derived from its inputs); a job whose workers keep dying
 (``KilledWorker``) is reported through ``crashed``; a job that raises is retried
 ``RETRIES`` times before its error is raised here.
+
+Local processes can be kept for several batches (:func:`workers`: a verify run's trials, then its
+figures), so that each batch after the first finds its workers started and their imports done.
 """
 
 from __future__ import annotations
@@ -63,13 +66,14 @@ def require_success(succeeded: int, errors: Iterable[str], line: str) -> None:
 
 
 def run(function: Callable[[Any], Any], jobs: list, processes: int = 1, dask: str | None = None,
-        progress: Progress | None = None, crashed: Crashed | None = None) -> list:
+        progress: Progress | None = None, crashed: Crashed | None = None, pool: Workers | None = None) -> list:
     """``[function(j) for j in jobs]``, on `processes` local worker processes or the Dask scheduler `dask`.
 
     `function` must be importable by name (a module-level function) and each job
     picklable; `progress` wraps the iterable of completed jobs (e.g. a tqdm bar).
     `crashed(job, why)` is the result of a job whose process died running it, alone too
     (`why` says how, e.g. ``SIGSEGV``); without it such a job raises ArmrobotError.
+    `pool`: local processes kept across batches (:func:`workers`; its size, not `processes`).
     """
     progress = progress or (lambda xs: xs)
     crashed = crashed or _refuse_crashed
@@ -81,59 +85,113 @@ def run(function: Callable[[Any], Any], jobs: list, processes: int = 1, dask: st
         with dask_client(dask) as client:
             return on_dask(client, function, jobs, progress, crashed=crashed)
     results: list = [None] * len(jobs)
-    for k, result in progress(on_processes(function, jobs, processes, crashed)):
+    for k, result in progress(on_processes(function, jobs, processes, crashed, pool)):
         results[k] = result
     return results
+
+
+class Workers:
+    """Local worker processes kept for several batches (:func:`workers`): a pool that breaks
+    (a worker died) is replaced by a new one for the next jobs, as a batch's own pool would be."""
+
+    def __init__(self, processes: int):
+        self.processes = processes
+        self._executor = None
+
+    def executor(self):
+        """The live pool, started on first use."""
+        from concurrent.futures import ProcessPoolExecutor
+
+        if self._executor is None:
+            self._executor = ProcessPoolExecutor(self.processes, mp_context=_spawn())
+        return self._executor
+
+    def discard(self) -> None:
+        """Shut the pool down (a broken one, or at the end); the next job starts a new one."""
+        if self._executor is not None:
+            self._executor.shutdown(wait=True, cancel_futures=True)
+            self._executor = None
+
+    def run(self, function: Callable[[Any], Any], jobs: list, crashed: Crashed | None = None) -> list:
+        """:func:`run` of `jobs` on these workers."""
+        return run(function, jobs, self.processes, crashed=crashed, pool=self)
+
+
+@contextmanager
+def workers(processes: int = 1, dask: str | None = None) -> Iterator[Workers | None]:
+    """`processes` local worker processes for the batches of the block (:func:`run`'s `pool`),
+    closed at its end; None with `dask` (the cluster has its own workers)."""
+    if dask is not None:
+        yield None
+        return
+    if processes < 1:
+        raise ArmrobotError(f"--jobs: expected a number of processes of at least 1, got {processes}")
+    kept = Workers(processes)
+    try:
+        yield kept
+    finally:
+        kept.discard()
 
 
 def _refuse_crashed(job, why: str):
     raise ArmrobotError(f"a batch job's process died ({why}): {job!r}")
 
 
-def on_processes(function: Callable[[Any], Any], jobs: list, processes: int, crashed: Crashed
-                 ) -> Iterator[tuple[int, Any]]:
+def on_processes(function: Callable[[Any], Any], jobs: list, processes: int, crashed: Crashed,
+                 pool: Workers | None = None) -> Iterator[tuple[int, Any]]:
     """(job index, result) of every job as it completes, on `processes` worker processes.
 
     When a worker dies the pool breaks (:class:`~concurrent.futures.process.BrokenProcessPool`
     hears of it, where a multiprocessing.Pool would wait forever): the jobs the pool held then
     are each run again in a process of their own (:func:`alone`), where a job whose process dies
-    again gets ``crashed(job, why)``; the jobs not handed out yet go to a new pool."""
+    again gets ``crashed(job, why)``; the jobs not handed out yet go to a new pool. `pool`: the
+    kept workers to use (:func:`workers`), replaced when they break."""
     waiting = list(range(len(jobs)))
     while waiting:
-        suspects, waiting = yield from _pool(function, jobs, waiting, processes)
+        suspects, waiting = yield from _pool(function, jobs, waiting, processes, pool)
         for k in suspects:
             yield k, alone(function, jobs[k], crashed)
 
 
-def _pool(function, jobs: list, indices: list[int], processes: int
+def _pool(function, jobs: list, indices: list[int], processes: int, kept: Workers | None = None
           ) -> Generator[tuple[int, Any], None, tuple[list[int], list[int]]]:
-    """Run jobs `indices` on a pool, yielding (index, result). The pool holds one job per worker
-    (a job is handed out as another completes), so that when it breaks the jobs it held are the
-    only suspects: returns (those, the jobs not handed out), both empty when it did not break."""
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    """Run jobs `indices` on a pool (`kept`'s, else one of `processes` for these jobs), yielding
+    (index, result). The pool holds one job per worker (a job is handed out as another completes),
+    so that when it breaks the jobs it held are the only suspects: returns (those, the jobs not
+    handed out), both empty when it did not break; a kept pool that broke is discarded."""
+    from concurrent.futures import FIRST_COMPLETED, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    queue, held, lost = list(reversed(indices)), {}, []
+    if kept is None:
+        own = Workers(min(processes, len(indices)))
+        try:
+            return (yield from _pool(function, jobs, indices, own.processes, own))
+        finally:
+            own.discard()
+    pool, processes = kept.executor(), kept.processes
+    queue, held, lost, broken = list(reversed(indices)), {}, [], []
 
     def hand_out() -> None:
         while queue and not lost and len(held) < processes:
             try:
                 held[pool.submit(function, jobs[queue[-1]])] = queue[-1]
             except BrokenProcessPool:  # it broke since the last wait: the held jobs will say so
+                broken.append(True)
                 return
             queue.pop()
 
-    with ProcessPoolExecutor(min(processes, len(indices)), mp_context=_spawn()) as pool:
+    hand_out()
+    while held:
+        done, _ = wait(held, return_when=FIRST_COMPLETED)
+        for future in done:
+            k = held.pop(future)
+            if isinstance(future.exception(), BrokenProcessPool):
+                lost.append(k)
+            else:
+                yield k, future.result()  # a job's own exception is raised, as without a crash
         hand_out()
-        while held:
-            done, _ = wait(held, return_when=FIRST_COMPLETED)
-            for future in done:
-                k = held.pop(future)
-                if isinstance(future.exception(), BrokenProcessPool):
-                    lost.append(k)
-                else:
-                    yield k, future.result()  # a job's own exception is raised, as without a crash
-            hand_out()
+    if lost or broken:
+        kept.discard()
     return sorted(lost), list(reversed(queue))
 
 

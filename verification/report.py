@@ -90,19 +90,27 @@ def verify_figure(name: str) -> bool:
     return name == TOP_VIEW or name.startswith("condition")
 
 
-def write_results(out: Path, results: list[TrialResult], summary: dict) -> tuple[list[Path], list[Path]]:
+def write_results(out: Path, results: list[TrialResult], summary: dict, draw: Draw | None = None
+                  ) -> tuple[list[Path], list[Path]]:
     """A verify run's trials.csv, summary.json, figures and top view in `out`, replacing an
     earlier run's together or not at all (:func:`~armrobot.errors.written_together`: a failed
     write leaves the earlier files whole, never new tables beside old figures); then the
-    earlier run's figures this one did not draw again are removed. (written, removed) paths."""
+    earlier run's figures this one did not draw again are removed. (written, removed) paths.
+    `draw(draw_figure, jobs)`: the figures' images, e.g. drawn on a batch's worker processes
+    (:meth:`.batch.Workers.run`), side by side; default one after the other here."""
     tables = [out / name for name in TABLES]
+    jobs = figure_jobs(results)
+    images = draw(draw_figure, [job for _, job in jobs]) if draw else [draw_figure(job) for _, job in jobs]
     with written_together():
         write_trials_csv(tables[0], results)
         write_summary(tables[1], summary)
-        drawn = figures(out, results)
-        view = top_view(out, results)
-    written = tables + drawn + ([view] if view else [])
+        drawn = [write_file(out / name, lambda temporary, image=image: temporary.write_bytes(image), force=True,
+                            suffix=".png") for (name, _), image in zip(jobs, images)]
+    written = tables + drawn
     return written, remove_stale_figures(out, written)
+
+
+Draw = Callable[[Callable[[tuple], bytes], list[tuple]], list[bytes]]
 
 
 def pyplot():
@@ -125,47 +133,95 @@ def save_figure(fig, title: str, path: Path) -> Path:
     try:
         fig.suptitle(title)
         fig.subplots_adjust(**PANEL_MARGINS)
-        write_file(path, lambda temporary: fig.savefig(temporary, dpi=100, format="png"), force=True, suffix=".png")
+        image = png(fig)
     finally:
         pyplot().close(fig)
-    return path
+    return write_file(path, lambda temporary: temporary.write_bytes(image), force=True, suffix=".png")
 
 
-def figures(out: Path, results: list[TrialResult]) -> list[Path]:
-    """Figures in the style of the study's Figs. 5–7: recorded solid, simulated dashed,
-    shoulder and elbow, out and in; one per condition for angles and per validation condition for torques."""
-    plt = pyplot()
-    written = []
+def figure_jobs(results: list[TrialResult]) -> list[tuple[str, tuple]]:
+    """The figures of a verify run as (file name, job of :func:`draw_figure`), each job the little
+    data its figure needs: in the style of the study's Figs. 5–7, one per condition for angles and
+    per validation condition for torques (:func:`figure_name`), then the top view (:data:`TOP_VIEW`)."""
+    jobs = []
     for kind, unit in (("angle", "deg"), ("torque", "N·m")):
         for c in (1, 2, 3, 4):
             chosen = {seg: next((r for r in results if r.error is None and r.condition == c and kind in r.series
                                  and r.series.get("segment") == seg), None) for seg in ("out", "in")}
             if not any(chosen.values()):
                 continue
-            fig, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
-            for col, seg in enumerate(("out", "in")):
-                r = chosen[seg]
-                for row, j in enumerate(JOINTS):
-                    ax = axes[row, col]
-                    if r is None:
-                        ax.set_visible(False)
-                        continue
-                    rec, sim = r.series[kind][j]
-                    ax.plot(r.series["time"], rec, "-", lw=2, label="recorded")
-                    ax.plot(r.series["time"], sim, "--", lw=1.5, label="simulated")
-                    ax.set_title(f"{j}, {seg} (target {r.series.get('target')})", fontsize=9)
-                    ax.set_ylabel(f"{j} {kind} ({unit})")
-                    ax.grid(alpha=0.3)
-            for ax in axes[-1]:
-                ax.set_xlabel("time (s)")
-            next(ax for ax in axes.flat if ax.get_visible()).legend(fontsize=8)
             what = "verification: joint angles" if kind == "angle" else "validation: joint torques"
-            written.append(save_figure(fig, f"Condition {c}, {what}", out / figure_name(c, kind)))
-    return written
+            columns = tuple(None if r is None else (seg, r.series["time"], r.series[kind], r.series.get("target"))
+                            for seg, r in chosen.items())
+            jobs.append((figure_name(c, kind), ("panels", f"Condition {c}, {what}", kind, unit, columns)))
+    chosen = next((r for r in results if r.error is None and r.condition in (2, 3, 4)
+                   and r.series.get("segment") == "out"), None)
+    if chosen is not None:
+        jobs.append((TOP_VIEW, ("top view", chosen.file, chosen.condition)))
+    return jobs
+
+
+def draw_figure(job: tuple) -> bytes:
+    """The PNG image of one job of :func:`figure_jobs`: a pure function of the job, so it may
+    run in any process (a batch's worker)."""
+    if job[0] == "top view":
+        return top_view(*job[1:])
+    _, title, kind, unit, columns = job
+    fig, axes = _panels()
+    for col, column in enumerate(columns):
+        for row, j in enumerate(JOINTS):
+            ax = axes[row, col]
+            if column is None:
+                ax.set_visible(False)
+                continue
+            seg, time, series, target = column
+            rec, sim = series[j]
+            ax.plot(time, rec, "-", lw=2, label="recorded")
+            ax.plot(time, sim, "--", lw=1.5, label="simulated")
+            ax.set_title(f"{j}, {seg} (target {target})", fontsize=9, y=1.0)  # y given: no title layout pass
+            ax.set_ylabel(f"{j} {kind} ({unit})")
+            ax.grid(alpha=0.3)
+    for ax in axes.flat:
+        ax.relim()  # the limits of this job's lines only
+        ax.autoscale()
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    next(ax for ax in axes.flat if ax.get_visible()).legend(fontsize=8)
+    fig.suptitle(title)
+    fig.subplots_adjust(**PANEL_MARGINS)
+    return png(fig)
+
+
+_PANELS: list = []  # this process's 2×2 figure of sharing x axes: drawn again for every figure of panels
+
+
+def _panels():
+    """This process's figure of 2×2 panels (9×6 in), emptied of an earlier figure's lines and
+    legend: the same image as a new figure's, at about half the cost (its axes and ticks exist)."""
+    if not _PANELS:
+        _PANELS.append(pyplot().subplots(2, 2, figsize=(9, 6), sharex=True))
+    fig, axes = _PANELS[0]
+    for ax in axes.flat:
+        for line in list(ax.lines):
+            line.remove()
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+        ax.set_prop_cycle(None)  # the colours start again
+        ax.set_visible(True)
+    return fig, axes
+
+
+def png(fig, dpi: float = 100) -> bytes:
+    """`fig`'s PNG image at `dpi`."""
+    import io
+
+    image = io.BytesIO()
+    fig.savefig(image, dpi=dpi, format="png")
+    return image.getvalue()
 
 
 def figure_name(condition: int, kind: str) -> str:
-    """The file name of :func:`figures`' figure of `condition` (1-4) and `kind` (angle, torque)."""
+    """The file name of the figure of `condition` (1-4) and `kind` (angle, torque)."""
     return f"condition{condition}_{kind}s.png"
 
 
@@ -184,23 +240,20 @@ def remove_stale_figures(out: Path, written: list[Path], names: tuple[str, ...] 
     return stale
 
 
-def top_view(out: Path, results: list[TrialResult]) -> Path | None:
-    """Top view of the linkage and arm at the start and the farthest point of a reach."""
+def top_view(file: str, condition: int) -> bytes:
+    """Top view of the linkage and arm of trial `file` (of `condition`) at the start and the
+    farthest point of its reach: a PNG image."""
     from armrobot.data.files import read_trial
-    from armrobot.models.drawing import draw
+    from armrobot.models.drawing import top_view_figure
 
     from armrobot.plant import channels
     from armrobot.plant.assembly import Assembler
     from .verification import plants_for
 
-    chosen = next((r for r in results if r.error is None and r.condition in (2, 3, 4)
-                   and r.series.get("segment") == "out"), None)
-    if chosen is None:
-        return None
-    trial = read_trial(chosen.file)
+    trial = read_trial(file)
     with warnings.catch_warnings():  # the trial's own warnings were reported with it
         warnings.simplefilter("ignore", ArmrobotWarning)
-        plant = plants_for(trial, chosen.condition, "kinarm-exo")
+        plant = plants_for(trial, condition, "kinarm-exo")
     desc = plant.description
     pre = channels.robot_prefix(desc)
     l1, l2 = trial.side_channel("L1Ang"), trial.side_channel("L2Ang")
@@ -211,10 +264,12 @@ def top_view(out: Path, results: list[TrialResult]) -> Path | None:
         values = channels.coordinates_from_angles(desc, {pre + "L1Ang": l1[k], pre + "L2Ang": l2[k]})
         q, _ = assembler.positions(np.array([values[n] for n in desc.independent_coordinates]))
         poses.append(dict(zip(plant.names, q)))
-    path = out / TOP_VIEW
-    draw(desc, poses[1], path, force=True, ghost=poses[0],
-         title=f"{Path(chosen.file).name}: start (grey) and farthest point, t = {trial.time[far]:.2f} s")
-    return path
+    fig, _ = top_view_figure(desc, poses[1], ghost=poses[0],
+                             title=f"{Path(file).name}: start (grey) and farthest point, t = {trial.time[far]:.2f} s")
+    try:
+        return png(fig, fig.dpi)
+    finally:
+        pyplot().close(fig)
 
 
 def setup_line(robot: str, model: str, plant: str | None, via_fmu: bool = False) -> str:

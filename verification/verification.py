@@ -16,6 +16,7 @@ import math
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -28,9 +29,9 @@ from armrobot.models import library
 from armrobot.models.arms.anthropometry import Subject, segment
 from armrobot.models.robots import kinarm_exo_4link
 
-from .conditions import CONDITIONS
-from armrobot.plant.reduced_plant import use
-from armrobot.plant.system import Plant
+if TYPE_CHECKING:  # the engine is imported where a trial runs: the report's process never loads Exudyn or scipy
+    from armrobot.models.description import ModelDescription
+    from armrobot.plant.system import Plant
 
 JOINTS = ("shoulder", "elbow")
 # The study's Tables 4 and 5 (means over its 24 trials per condition).
@@ -64,6 +65,7 @@ class TrialResult:
     error: str | None = None
     notes: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)  # accepted, but looks wrong (ArmrobotWarning), without the file
+    view: object = None  # its run in the replay report, posed where its plant was (armrobot.viewer.page.RunData)
 
 
 def _subject(trial: Trial, params: dict) -> Subject:
@@ -119,9 +121,27 @@ def plants_for(trial: Trial, condition: int, model: str, robot: str = "own", var
             else:
                 desc = library.coupled(kinarm_exo_4link.NAME, trial.side, params, v.subject(_subject(trial, params)))
     else:
-        desc = library.model(model if condition == 1 else model + library.COUPLED, trial.side,
-                             v.robot_parameters(None), v.subject(None))
+        desc = _bundled(model if condition == 1 else model + library.COUPLED, trial.side, v)
     return plant_of(v.with_friction(desc))
+
+
+_BUNDLED: dict[tuple, tuple] = {}  # (name, side, variant) -> (description, its warnings), in this process
+
+
+def _bundled(name: str, side: str, v) -> ModelDescription:
+    """Bundled model `name` on `side` changed by variant `v`, built once per process (a pure function
+    of them; the 12-link coupled model takes ~20 ms to build and check): every trial of a batch on
+    it shares it, and hears of the warnings its building gave."""
+    key = (name, side, v.values)
+    if key not in _BUNDLED:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            desc = library.model(name, side, v.robot_parameters(None), v.subject(None))
+        _BUNDLED[key] = desc, [(w.message, w.category) for w in caught]
+    desc, said = _BUNDLED[key]
+    for message, category in said:
+        warnings.warn(message, category, stacklevel=2)
+    return desc
 
 
 _PLANTS: dict[str, Plant] = {}  # by description, in this process: a batch simulates every trial on a few models
@@ -136,22 +156,27 @@ def plant_of(desc) -> Plant:
     if plant is None:
         if len(_PLANTS) >= _PLANTS_MAX:
             _PLANTS.pop(next(iter(_PLANTS)))
+        from armrobot.plant.system import Plant
+
         plant = _PLANTS[key] = Plant(desc)
     return plant
 
 
 def evaluate(path: str | Path, model: str = "kinarm-exo", as_condition: int | None = None,
              conditions: tuple[int, ...] = (1, 2, 3, 4), side: str | None = None,
-             forward=None, robot: str = "own", variant=None, plant: str | None = None) -> TrialResult | None:
+             forward=None, robot: str = "own", variant=None, plant: str | None = None, view: bool = False
+             ) -> TrialResult | None:
     """Run one trial through its condition's chain; errors are returned, not raised, so
     that one bad file does not stop a batch. `forward(trial, plant, chain)`, when given,
     returns the robot angles that replace the chain's forward step (``verify --via-fmu``).
     `plant` ``reduced`` | ``full`` | None (reduced wherever its check passes): what the
-    forward steps integrate (:func:`armrobot.plant.reduced_plant.use`)."""
+    forward steps integrate (:func:`armrobot.plant.reduced_plant.use`). `view`: the result
+    carries its run of the replay report (``view``), posed here on the trial's plant, so that
+    the report's process builds no plant."""
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ArmrobotWarning)
-            result = _evaluate(path, model, as_condition, conditions, side, forward, robot, variant, plant)
+            result = _evaluate(path, model, as_condition, conditions, side, forward, robot, variant, plant, view)
         if result is not None:
             result.warnings += [str(w.message).removeprefix(f"{path}: ") for w in caught
                                 if issubclass(w.category, ArmrobotWarning)]
@@ -163,26 +188,28 @@ def evaluate(path: str | Path, model: str = "kinarm-exo", as_condition: int | No
 
 
 def evaluate_job(job: tuple) -> TrialResult | None:
-    """:func:`evaluate` of one job ``(path, model, as_condition, conditions, side[, robot[, plant]])``:
+    """:func:`evaluate` of one job ``(path, model, as_condition, conditions, side[, robot[, plant[, view]]])``:
     the unit a batch (:mod:`.batch`: local processes or Dask) runs, a pure function of the job."""
     return evaluate(*job[:5], **job_options(job))
 
 
 def evaluate_trials(files: list[Path], model: str, as_condition: int | None, conditions: tuple[int, ...],
                     side: str | None, robot: str = "own", plant: str | None = None, via_fmu: bool = False,
-                    jobs: int = 1, dask: str | None = None, progress=None) -> tuple[list[TrialResult], list[TrialResult]]:
+                    jobs: int = 1, dask: str | None = None, progress=None, view: bool = True, pool=None
+                    ) -> tuple[list[TrialResult], list[TrialResult]]:
     """The study's chains over trial `files` as one batch (:func:`evaluate` per file, on `jobs`
     local processes or the Dask scheduler `dask`; `via_fmu`: the forward steps through FMUs):
     (the evaluated trials, the failed ones), each in file order. What ``armrobot verify`` and
-    :func:`armrobot.verify` run."""
+    :func:`armrobot.verify` run. `view`: each result carries its run of the replay report; `pool`:
+    local worker processes kept for later batches too (:func:`.batch.workers`), in place of `jobs`."""
     from . import batch
 
     if via_fmu:
         from .via_fmu import evaluate_job as job
     else:
         job = evaluate_job
-    work = [(str(f), model, as_condition, tuple(conditions), side, robot, plant) for f in files]
-    results = [r for r in batch.run(job, work, jobs, dask, progress, crashed_trial) if r is not None]
+    work = [(str(f), model, as_condition, tuple(conditions), side, robot, plant, view) for f in files]
+    results = [r for r in batch.run(job, work, jobs, dask, progress, crashed_trial, pool) if r is not None]
     return [r for r in results if not r.error], [r for r in results if r.error]
 
 
@@ -194,13 +221,17 @@ def crashed_trial(job: tuple, why: str) -> TrialResult:
 
 
 def job_options(job: tuple) -> dict:
-    """The optional fields of a verify job (``robot``, ``plant``) as :func:`evaluate` keywords."""
-    return dict(zip(("robot", "plant"), job[5:]))
+    """The optional fields of a verify job (``robot``, ``plant``, ``view``) as :func:`evaluate` keywords."""
+    return dict(zip(("robot", "plant", "view"), job[5:]))
 
 
-def _evaluate(path, model, as_condition, conditions, side, forward=None, robot="own", variant=None, plant_choice=None
-              ) -> TrialResult | None:
+def _evaluate(path, model, as_condition, conditions, side, forward=None, robot="own", variant=None, plant_choice=None,
+              view=False) -> TrialResult | None:
     """:func:`evaluate` without the safety net."""
+    from armrobot.plant.reduced_plant import use
+
+    from .conditions import CONDITIONS
+
     trial = read_trial(path, side)
     condition = trial.condition or as_condition
     if condition is None:
@@ -246,6 +277,10 @@ def _evaluate(path, model, as_condition, conditions, side, forward=None, robot="
         for j in JOINTS:
             rmse, pct, r = metrics(rec_t[j], sim_t[j])
             result.rows.append({"kind": "torque", "joint": j, "rmse": rmse, "pct_rmse": pct, "r": r})
+    if view:
+        from armrobot.viewer.reports import verification_view
+
+        result.view = verification_view(result, plant)
     return result
 
 

@@ -19,14 +19,17 @@ import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from armrobot.errors import write_file
 from armrobot.models.description import ModelDescription
-from armrobot.plant.system import Plant
 
 from .scene import Scene, full_coordinates, neutral_coordinates
+
+if TYPE_CHECKING:  # built only to pose a run here (not one posed where it ran: a verify trial's)
+    from armrobot.plant.system import Plant
 
 FRAME_RATE = 50.0    # Hz: the 3-D frames' rate (a display's; the plots keep their samples)
 MAX_FRAMES = 1500    # frames of one run at most (a long run is shown at a lower frame rate)
@@ -129,26 +132,51 @@ def frame_times(time: np.ndarray) -> np.ndarray:
     return np.linspace(time[0], time[-1], count)
 
 
+@dataclass
+class RunData:
+    """A run's page data made ahead of its page (:func:`run_data`), e.g. in the process that
+    simulated it, where its plant already is: JSON-ready, the id of its model in the page left to
+    the page (``data["model"]`` None), `model` its description (None: plots only)."""
+
+    model: ModelDescription | None
+    data: dict
+
+
 class _Models:
-    """Each distinct description once: its scene, its plant (for the loops) and an id in the page."""
+    """Each distinct description once: an id in the page, its scene, and a plant (for runs posed here)."""
 
     def __init__(self):
-        self.by_text: dict[str, tuple[str, Scene, Plant, ModelDescription]] = {}
+        self.by_text: dict[str, tuple[str, ModelDescription]] = {}
+        self.plants: dict[str, Plant] = {}
 
-    def get(self, desc: ModelDescription) -> tuple[str, Scene, Plant]:
-        text = json.dumps(desc.to_dict(), sort_keys=True)
+    def key(self, desc: ModelDescription) -> str:
+        """`desc`'s id in the page (m0, m1, … in the order of first use)."""
+        text = _text(desc)
         if text not in self.by_text:
-            self.by_text[text] = (f"m{len(self.by_text)}", Scene.of(desc), Plant(desc), desc)
-        key, scene, plant, _ = self.by_text[text]
-        return key, scene, plant
+            self.by_text[text] = (f"m{len(self.by_text)}", desc)
+        return self.by_text[text][0]
+
+    def plant(self, desc: ModelDescription) -> Plant:
+        """A plant of `desc`, built once per distinct description."""
+        text = _text(desc)
+        if text not in self.plants:
+            from armrobot.plant.system import Plant
+
+            self.plants[text] = Plant(desc)
+        return self.plants[text]
 
     def page_data(self) -> dict:
         out = {}
-        for key, scene, _, desc in self.by_text.values():
+        for key, desc in self.by_text.values():
+            scene = Scene.of(desc)
             out[key] = {"name": desc.name, "side": desc.side,
                         "polylines": [{"body": p.body, "points": len(p.points)} for p in scene.polylines],
                         "markers": [{"name": m.name, "kind": m.kind} for m in scene.markers]}
         return out
+
+
+def _text(desc: ModelDescription) -> str:
+    return json.dumps(desc.to_dict(), sort_keys=True)
 
 
 def _hand_index(scene: Scene) -> int | None:
@@ -157,11 +185,12 @@ def _hand_index(scene: Scene) -> int | None:
     return sum(len(p.points) for p in scene.polylines) + hands[0] if hands else None
 
 
-def _run_data(run: Run, models: _Models) -> dict:
+def run_data(run: Run, plant: Plant | None = None) -> RunData:
+    """The page data of `run`, its model posed on `plant` (a plant of ``run.model``; default a new one)."""
     out: dict = {"label": run.label, "group": run.group, "notes": list(run.notes), "model": None, "paths": []}
     t0, t1 = float(run.time[0]), float(run.time[-1])
     if run.model is not None:
-        key, scene, plant = models.get(run.model)
+        scene, plant = Scene.of(run.model), plant or _Models().plant(run.model)
         if run.angles is None:
             frames, points = run.time[:1], scene.frames(plant, neutral_coordinates(plant)[None, :])
         else:
@@ -169,7 +198,6 @@ def _run_data(run: Run, models: _Models) -> dict:
             l1, l2 = (np.interp(frames, run.time, a) for a in run.angles)
             points = scene.frames(plant, full_coordinates(plant, l1, l2))
         encoded, scale = _integers(points)
-        out["model"] = key
         out["frames"] = {"start": float(frames[0]), "step": float(frames[1] - frames[0]) if frames.size > 1 else 0.0,
                          "count": int(frames.size), "points": encoded, "scale": scale}
         hand = _hand_index(scene)
@@ -198,16 +226,20 @@ def _run_data(run: Run, models: _Models) -> dict:
     out["panels"] = panels
     out["times"] = [_floats(t) for t in times]
     out["span"] = [t0, t1]
-    return out
+    return RunData(run.model, out)
 
 
-def page_data(runs: list[Run], title: str, subtitle: str = "") -> dict:
-    """What the page shows, as JSON-ready data: models, runs (in groups, in order) and titles."""
+def page_data(runs: list[Run | RunData], title: str, subtitle: str = "") -> dict:
+    """What the page shows, as JSON-ready data: models, runs (in groups, in order) and titles. A
+    :class:`Run` is posed here (on one plant per distinct model), a :class:`RunData` was already."""
     models = _Models()
-    data = [_run_data(r, models) for r in runs]
+    data = []
+    for r in runs:
+        made = r if isinstance(r, RunData) else run_data(r, None if r.model is None else models.plant(r.model))
+        data.append({**made.data, "model": None if made.model is None else models.key(made.model)})
     groups: dict[str, list[int]] = {}
-    for k, r in enumerate(runs):
-        groups.setdefault(r.group, []).append(k)
+    for k, d in enumerate(data):
+        groups.setdefault(d["group"], []).append(k)
     return {"title": title, "subtitle": subtitle, "models": models.page_data(), "runs": data,
             "groups": [{"name": g, "runs": ks} for g, ks in groups.items()]}
 
@@ -221,7 +253,7 @@ def _inline(text: str) -> str:
     return text.replace("</", "<\\/")
 
 
-def html(runs: list[Run], title: str, subtitle: str = "") -> str:
+def html(runs: list[Run | RunData], title: str, subtitle: str = "") -> str:
     """The report page as one self-contained HTML text."""
     from plotly.offline import get_plotlyjs
 
@@ -237,7 +269,7 @@ def _escape(text: str) -> str:
     return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
 
 
-def write_report(path: str | Path, runs: list[Run], title: str, subtitle: str = "", force: bool = False) -> Path:
+def write_report(path: str | Path, runs: list[Run | RunData], title: str, subtitle: str = "", force: bool = False) -> Path:
     """Write the report of `runs` to `path` (.html), through :func:`armrobot.errors.write_file`
     (an existing file is kept unless `force`; complete or absent); returns `path`."""
     text = html(runs, title, subtitle)

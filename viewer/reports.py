@@ -4,13 +4,17 @@ cosim's results (one HTML file each, :mod:`.page`)."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from armrobot.errors import ArmrobotError, refuse_overwrite
 from armrobot.models.description import ModelDescription
 from armrobot.plant.motion import DEFAULT_CUTOFF_HZ
 
 from . import runs as R
-from .page import write_report
+from .page import RunData, run_data, write_report
+
+if TYPE_CHECKING:
+    from armrobot.plant.system import Plant
 
 REPORT = "report.html"  # verify's and replay's report, in their --out folder
 SUFFIXES = (".html", ".htm")
@@ -44,11 +48,18 @@ def view(desc: ModelDescription, trial: str | Path | None = None, run: str | Pat
     return write_report(out, [shown], title, f"armrobot view, {desc.name} ({desc.side})", force)
 
 
+def verification_view(result, plant: Plant) -> RunData:
+    """A verify trial result's run in the report (:func:`.runs.verification_run`), posed on
+    `plant`, the plant it was simulated on: made where the trial ran (``TrialResult.view``)."""
+    return run_data(R.verification_run(result), plant)
+
+
 def report_of_verification(results: list, out_dir: str | Path, subtitle: str = "") -> Path:
     """Write ``report.html`` into verify's `out_dir` over its evaluated trial `results`, every
-    condition and trial selectable (:func:`.runs.verification_run`); returns its path. It belongs
-    to the run beside it (trials.csv, summary.json), so an earlier one is replaced."""
-    shown = [R.verification_run(r) for r in results]
+    condition and trial selectable (:func:`.runs.verification_run`; a result's ``view`` where it
+    has one, made where it ran); returns its path. It belongs to the run beside it (trials.csv,
+    summary.json), so an earlier one is replaced."""
+    shown = [r.view if r.view is not None else R.verification_run(r) for r in results]
     return write_report(Path(out_dir) / REPORT, shown, f"armrobot verify: {len(shown)} trial(s)", subtitle, True)
 
 

@@ -26,9 +26,6 @@ from armrobot.models.description import ModelDescription, from_dict
 from armrobot.models.mirror import mirror
 from armrobot.plant import channels
 from armrobot.plant.motion import DEFAULT_CUTOFF_HZ
-from armrobot.plant.reduced_plant import use
-from armrobot.plant.replay import coupled_outputs, initial_state, motion_from_torques, motor_torques, trial_start
-from armrobot.plant.system import Plant
 
 from .page import Panel, Run, comparison, components
 from .scene import TO_DISPLAY
@@ -97,6 +94,10 @@ def trial_run(desc: ModelDescription, path: str | Path, cutoff_hz: float = DEFAU
     inverse dynamics (mixed dynamics of the recorded angles, as ``armrobot inverse``), then the
     angles of its forward dynamics under them from the trial's first sample (as ``armrobot
     forward --trial``); with the arm, the interaction force and the arm's angles of the inverse step."""
+    from armrobot.plant.reduced_plant import use  # the engine here: the other runs were simulated elsewhere
+    from armrobot.plant.replay import coupled_outputs, initial_state, motion_from_torques, motor_torques, trial_start
+    from armrobot.plant.system import Plant
+
     trial = read_trial(path, desc.side)  # the model's side: a trial of the other side is refused by name
     plant = Plant(desc)
     which = use(plant)

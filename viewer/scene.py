@@ -13,15 +13,16 @@ Display axes (what the report shows): x the subject's right, y forward, z up, i.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from armrobot.models.description import ModelDescription
 from armrobot.models.kinematics import body_poses
 from armrobot.plant import channels
-from armrobot.plant.assembly import Assembler
-from armrobot.plant.reduced import NotReducible, derive
-from armrobot.plant.system import Plant
+
+if TYPE_CHECKING:  # the engine where a model is posed: drawing a scene posed elsewhere needs no Exudyn
+    from armrobot.plant.system import Plant
 
 # ground (x, y, z) -> display (x, -z, y): a proper rotation (determinant +1), so nothing is mirrored
 TO_DISPLAY = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
@@ -93,6 +94,8 @@ class Scene:
 def exact_map(plant: Plant):
     """The reduced equations of `plant` (their exact map q(θ)) where its check passes, else None;
     derived once per plant and kept (a report poses many runs on each plant)."""
+    from armrobot.plant.reduced import NotReducible, derive
+
     if not hasattr(plant, "_viewer_map"):
         try:
             plant._viewer_map = derive(plant.description)[0]
@@ -115,6 +118,8 @@ def full_coordinates(plant: Plant, l1: np.ndarray, l2: np.ndarray) -> np.ndarray
     equations = exact_map(plant)
     if equations is not None and set(equations.coordinates) == set(names) and tuple(equations.names) == tuple(plant.names):
         return equations.coordinates_at(np.column_stack([values[n] for n in equations.coordinates]))
+    from armrobot.plant.assembly import Assembler
+
     assembler = Assembler(plant, names)
     out, guess = [], None
     for k in range(len(values[names[0]])):
@@ -125,5 +130,7 @@ def full_coordinates(plant: Plant, l1: np.ndarray, l2: np.ndarray) -> np.ndarray
 
 def neutral_coordinates(plant: Plant) -> np.ndarray:
     """The model's neutral pose: its independent coordinates at their defaults, the loops closed (as ``draw``)."""
+    from armrobot.plant.assembly import Assembler
+
     assembler = Assembler(plant, plant.description.independent_coordinates)
     return assembler.positions(plant.default_coordinates()[assembler.prescribed])[0]
