@@ -14,6 +14,7 @@ import pytest
 from armrobot.cli import main
 from armrobot.data import c3dfile
 from armrobot.data.conventions import joint_angles
+from armrobot.data.trial import channel
 from armrobot.models.robots.kinarm_exo_4link import DEAD_CENTRE_MOTION_MARGIN_DEG
 from armrobot.verification.synthetic import bundled_dir
 
@@ -79,3 +80,30 @@ def test_a_sweep_says_a_trials_warning_once_over_its_points(tmp_path, capsys):
     assert main(["sweep", str(spec), "--out", str(tmp_path / "out")]) == 0
     warned = _lines(capsys, "warning")
     assert len(warned) == 1 and warned[0].startswith(f"armrobot: warning: {path}: ") and "the crank L3" in warned[0]
+
+
+def test_each_recording_is_judged_by_its_own_motion_in_one_process(tmp_path):
+    """verify builds a file's own robot once per process where the recording cannot matter; with a
+    dead centre in the elbow's range it does: the same parameters are refused for a recording that
+    reaches the dead centre and warned about for one that keeps away, one after the other in a process."""
+    from armrobot.verification.verification import evaluate
+
+    low, high = _recorded_elbow_deg()
+    dead = high + DEAD_CENTRE_MOTION_MARGIN_DEG + 30.0
+    far = _with_dead_centre_at(tmp_path, dead)
+    near = tmp_path / "near.c3d"
+    trial = c3dfile.read(far)
+    name = channel(trial.side, "L2Ang")
+    for sign in (1.0, -1.0):  # the same parameters; the elbow's motion moved onto the dead centre
+        moved = trial.channels[name] + sign * np.radians(dead - high)
+        _, elbow = joint_angles(trial.side_channel("L1Ang"), moved, trial.side)
+        if np.degrees(elbow.max()) == pytest.approx(dead):
+            break
+    assert np.degrees(elbow.max()) == pytest.approx(dead)  # the premise: the moved recording reaches it
+    trial.channels[name] = moved
+    c3dfile.write(near, trial)
+    for path, refused in ((far, False), (near, True), (far, False)):
+        result = evaluate(path, robot="own")
+        assert (result.error is not None and "dead centre" in result.error) == refused, result.error
+        if not refused:
+            assert len(result.warnings) == 1 and f"{dead:.1f} deg" in result.warnings[0], result.warnings

@@ -114,3 +114,28 @@ def test_the_report_side_of_verify_loads_no_engine():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["96"], done.stdout
+
+
+def test_a_description_built_once_per_process_repeats_its_warnings_to_every_trial():
+    """verification._built: `build` runs once per key; every later call gives the same description
+    and the warnings the building gave, as if it were built again (each trial lists its warnings)."""
+    import warnings
+
+    from armrobot.errors import ArmrobotWarning
+    from armrobot.verification import verification as V
+
+    calls = []
+
+    def build():
+        calls.append(1)
+        warnings.warn("looks odd", ArmrobotWarning)
+        return object()
+
+    key = ("test", object())
+    heard = []
+    for _ in range(3):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            heard.append((V._built(key, build), [str(w.message) for w in caught]))
+    assert len(calls) == 1
+    assert all(desc is heard[0][0] and said == ["looks odd"] for desc, said in heard)

@@ -141,9 +141,14 @@ def save_figure(fig, title: str, path: Path) -> Path:
 
 def figure_jobs(results: list[TrialResult]) -> list[tuple[str, tuple]]:
     """The figures of a verify run as (file name, job of :func:`draw_figure`), each job the little
-    data its figure needs: in the style of the study's Figs. 5–7, one per condition for angles and
-    per validation condition for torques (:func:`figure_name`), then the top view (:data:`TOP_VIEW`)."""
+    data its figure needs: the top view (:data:`TOP_VIEW`; first, the longest job, so that workers
+    drawing side by side end together), then in the style of the study's Figs. 5–7 one per condition
+    for angles and per validation condition for torques (:func:`figure_name`)."""
     jobs = []
+    chosen = next((r for r in results if r.error is None and r.condition in (2, 3, 4)
+                   and r.series.get("segment") == "out"), None)
+    if chosen is not None:
+        jobs.append((TOP_VIEW, ("top view", chosen.file, chosen.condition)))
     for kind, unit in (("angle", "deg"), ("torque", "N·m")):
         for c in (1, 2, 3, 4):
             chosen = {seg: next((r for r in results if r.error is None and r.condition == c and kind in r.series
@@ -154,10 +159,6 @@ def figure_jobs(results: list[TrialResult]) -> list[tuple[str, tuple]]:
             columns = tuple(None if r is None else (seg, r.series["time"], r.series[kind], r.series.get("target"))
                             for seg, r in chosen.items())
             jobs.append((figure_name(c, kind), ("panels", f"Condition {c}, {what}", kind, unit, columns)))
-    chosen = next((r for r in results if r.error is None and r.condition in (2, 3, 4)
-                   and r.series.get("segment") == "out"), None)
-    if chosen is not None:
-        jobs.append((TOP_VIEW, ("top view", chosen.file, chosen.condition)))
     return jobs
 
 

@@ -113,32 +113,44 @@ def plants_for(trial: Trial, condition: int, model: str, robot: str = "own", var
         model = robot
     if params:
         params = v.robot_parameters(params)
-        _, elbow = joint_angles(trial.side_channel("L1Ang"), trial.side_channel("L2Ang"), trial.side)
-        # the file's own robot: its dead centre is checked against the recorded motion, not an assumed range
-        with kinarm_exo_4link.recorded_elbow(np.degrees(elbow.min()), np.degrees(elbow.max())):
-            if condition == 1:
-                desc = library.model(kinarm_exo_4link.NAME, trial.side, params)
-            else:
-                desc = library.coupled(kinarm_exo_4link.NAME, trial.side, params, v.subject(_subject(trial, params)))
+
+        def own() -> ModelDescription:
+            _, elbow = joint_angles(trial.side_channel("L1Ang"), trial.side_channel("L2Ang"), trial.side)
+            # the file's own robot: its dead centre is checked against the recorded motion, not an assumed range
+            with kinarm_exo_4link.recorded_elbow(np.degrees(elbow.min()), np.degrees(elbow.max())):
+                if condition == 1:
+                    return library.model(kinarm_exo_4link.NAME, trial.side, params)
+                return library.coupled(kinarm_exo_4link.NAME, trial.side, params, v.subject(_subject(trial, params)))
+
+        try:
+            text = None if kinarm_exo_4link.recording_matters(params) else json.dumps(params, sort_keys=True)
+        except TypeError:  # not plain numbers: built for this trial alone
+            text = None
+        # the same parameters give the same description, whatever the recorded motion (text not None)
+        desc = own() if text is None else _built(("own", condition == 1, trial.side, text, v.values), own)
     else:
-        desc = _bundled(model if condition == 1 else model + library.COUPLED, trial.side, v)
+        name = model if condition == 1 else model + library.COUPLED
+        desc = _built((name, trial.side, v.values),
+                      lambda: library.model(name, trial.side, v.robot_parameters(None), v.subject(None)))
     return plant_of(v.with_friction(desc))
 
 
-_BUNDLED: dict[tuple, tuple] = {}  # (name, side, variant) -> (description, its warnings), in this process
+_BUILT: dict[tuple, tuple] = {}  # key -> (description, the warnings its building gave), in this process
+_BUILT_MAX = 16
 
 
-def _bundled(name: str, side: str, v) -> ModelDescription:
-    """Bundled model `name` on `side` changed by variant `v`, built once per process (a pure function
-    of them; the 12-link coupled model takes ~20 ms to build and check): every trial of a batch on
-    it shares it, and hears of the warnings its building gave."""
-    key = (name, side, v.values)
-    if key not in _BUNDLED:
+def _built(key: tuple, build) -> ModelDescription:
+    """The description `build()` gives, built once per process for `key` (all it depends on): every
+    trial of a batch on the same model shares it (the 12-link coupled model takes ~20 ms to build and
+    check), and hears of the warnings its building gave, as if it were built again."""
+    if key not in _BUILT:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            desc = library.model(name, side, v.robot_parameters(None), v.subject(None))
-        _BUNDLED[key] = desc, [(w.message, w.category) for w in caught]
-    desc, said = _BUNDLED[key]
+            desc = build()
+        if len(_BUILT) >= _BUILT_MAX:
+            _BUILT.pop(next(iter(_BUILT)))
+        _BUILT[key] = desc, [(w.message, w.category) for w in caught]
+    desc, said = _BUILT[key]
     for message, category in said:
         warnings.warn(message, category, stacklevel=2)
     return desc

@@ -98,13 +98,26 @@ def recorded_elbow(low_deg: float, high_deg: float) -> Iterator[None]:
         _RECORDED_ELBOW.reset(token)
 
 
+def _dead_centres_in_range(angle: float) -> list[float]:
+    """The elbow angles (deg) of the dead centres of L2_L5_ANGLE `angle` (rad) inside the elbow's range
+    (with its margin)."""
+    a = math.degrees(angle) % 180.0
+    low, high = ELBOW_RANGE_DEG[0] - DEAD_CENTRE_MARGIN_DEG, ELBOW_RANGE_DEG[1] + DEAD_CENTRE_MARGIN_DEG
+    return [e for e in (a - 180.0, a, a + 180.0) if low <= e <= high]
+
+
+def recording_matters(parameters: dict) -> bool:
+    """Whether a description built from `parameters` (a recording's own) depends on the recorded elbow
+    motion (:func:`recorded_elbow`): only a dead centre inside the elbow's range is checked against it."""
+    angle = parameters.get("L2_L5_ANGLE")
+    return not isinstance(angle, (int, float)) or bool(_dead_centres_in_range(float(angle)))
+
+
 def _check_dead_centre(angle: float, where: str) -> None:
     """Refuse an L2_L5_ANGLE that puts the parallelogram's dead centre (the crank L3 in line
     with L1, at elbow = L2_L5_ANGLE mod 180 deg) inside the elbow's range, or, for a recording's
     parameters (:func:`recorded_elbow`), near its recorded motion (elsewhere in the range: a warning)."""
-    a = math.degrees(angle) % 180.0
-    low, high = ELBOW_RANGE_DEG[0] - DEAD_CENTRE_MARGIN_DEG, ELBOW_RANGE_DEG[1] + DEAD_CENTRE_MARGIN_DEG
-    inside = [e for e in (a - 180.0, a, a + 180.0) if low <= e <= high]
+    inside = _dead_centres_in_range(angle)
     if not inside:
         return
     dead, assumed = inside[0], f"[{ELBOW_RANGE_DEG[0]}, {ELBOW_RANGE_DEG[1]}] deg"
