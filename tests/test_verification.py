@@ -108,3 +108,45 @@ def test_odd_files_do_not_stop_the_batch_and_angles_survive_missing_torques(tmp_
     assert "no_torque.c3d,1,angle,shoulder" in rows and ",torque," not in rows
     assert main(["verify", str(folder), "--out", str(out), "--conditions", "x"]) == 2
     assert "--conditions" in capsys.readouterr().err
+
+
+def test_the_report_side_of_verify_loads_no_engine():
+    """What verify's own process runs (the command, the trials' selection, tables, figures' jobs,
+    the replay report from results posed in the workers) imports neither Exudyn, scipy, jsonschema
+    nor matplotlib: those load in the worker processes, which need them."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "import armrobot.cli, armrobot.verification.batch, armrobot.verification.report, armrobot.viewer\n"
+            "from armrobot.verification.verification import trial_selection, summarise\n"
+            "files, _ = trial_selection(None)\n"
+            "print(len(files), *[m for m in ('exudyn', 'scipy', 'jsonschema', 'matplotlib') if m in sys.modules])\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["96"], done.stdout
+
+
+def test_a_description_built_once_per_process_repeats_its_warnings_to_every_trial():
+    """verification._built: `build` runs once per key; every later call gives the same description
+    and the warnings the building gave, as if it were built again (each trial lists its warnings)."""
+    import warnings
+
+    from armrobot.errors import ArmrobotWarning
+    from armrobot.verification import verification as V
+
+    calls = []
+
+    def build():
+        calls.append(1)
+        warnings.warn("looks odd", ArmrobotWarning)
+        return object()
+
+    key = ("test", object())
+    heard = []
+    for _ in range(3):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            heard.append((V._built(key, build), [str(w.message) for w in caught]))
+    assert len(calls) == 1
+    assert all(desc is heard[0][0] and said == ["looks odd"] for desc, said in heard)
