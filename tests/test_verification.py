@@ -150,3 +150,18 @@ def test_a_description_built_once_per_process_repeats_its_warnings_to_every_tria
             heard.append((V._built(key, build), [str(w.message) for w in caught]))
     assert len(calls) == 1
     assert all(desc is heard[0][0] and said == ["looks odd"] for desc, said in heard)
+
+
+def test_a_trial_gives_the_same_rows_whatever_ran_before_it_in_the_process():
+    """A process's trials share their plants (verification.plant_of): a condition-4 trial, whose
+    closed-form inverse applies the arm's torques sample by sample in the C plant, must leave
+    nothing behind. It left the last sample's arm torques applied: the next condition-2 trial's
+    angle RMSE went from 0.0004 to 3.6 deg, and condition 4 itself changed in the last bits."""
+    from armrobot.verification import verification
+
+    verification._PLANTS.clear()
+    verification._BUILT.clear()
+    cond2, cond4 = BUNDLED / "cond2_target5_in_rep1.c3d", BUNDLED / "cond4_target5_in_rep2.c3d"
+    fresh2, fresh4 = evaluate(cond2).rows, evaluate(cond4).rows
+    assert evaluate(cond2).rows == fresh2
+    assert evaluate(cond4).rows == fresh4

@@ -610,6 +610,16 @@ int reduced_inverse(Reduced *k, size_t n, const double *x, const double *a, cons
                     double *wrench, double *frame, double *joints)
 {
     int solved = 1;
+    /* the inputs' applied values are the caller's per sample here: the plant's own come back at the
+     * end, or a later call without `applied` (or the FMU's next output) would use the last sample's */
+    double *kept = NULL;
+    if (applied && k->n_inputs) {
+        kept = malloc(k->n_inputs * sizeof *kept);
+        if (!kept)
+            return 0;
+        for (size_t j = 0; j < k->n_inputs; ++j)
+            kept[j] = k->inputs[j].applied;
+    }
     for (size_t i = 0; i < n; ++i) {
         const double *xi = x + 4 * i, *ai = a + 2 * i;
         memcpy(k->x, xi, sizeof k->x);
@@ -642,6 +652,11 @@ int reduced_inverse(Reduced *k, size_t n, const double *x, const double *a, cons
         }
         for (size_t r = 0; joints && r < k->n_joints; ++r)
             joints[i * k->n_joints + r] = joint_load(k, k->joints[r], P, W);
+    }
+    if (kept) {
+        for (size_t j = 0; j < k->n_inputs; ++j)
+            k->inputs[j].applied = kept[j];
+        free(kept);
     }
     invalidate_outputs(k);
     return solved;
