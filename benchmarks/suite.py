@@ -208,11 +208,13 @@ def fmu(name: str, folder: Path, floor: tuple[Path, list[str]], span: float = 1.
     robot, arm = (name.split("+")[0], "passive") if "+arm" in name else (name, "none")
     path = build_fmu(robot, folder / f"{name}_{kind}.fmu", arm=arm, fmi=2, plant=kind, platforms="host")
     per_step = lambda path, comm, read: statistics.median(fmpy_runs(path, comm, read, span)) / (span / H) * 1e6  # noqa: E731
-    out = {f"{comm * 1e3:g}ms{'' if read else '_no_outputs'}": per_step(path, comm, read)
-           for comm in (1e-3, 1e-2) for read in (True, False)}
-    out["outputs"] = reads = sum(v.causality == "output" for v in read_model_description(str(path)).modelVariables)
+    reads = sum(v.causality == "output" for v in read_model_description(str(path)).modelVariables)
+    # 1 ms with every output read: in turns with the floor, the same runs giving the figure and the ratio
     pairs = [(fmpy_runs(path, H, True, span, repeat=1)[0] / (span / H) * 1e6, floor_runs(floor, reads, span, 1)[0])
              for _ in range(REPEAT)]
+    out = {"1ms": statistics.median(a for a, _ in pairs), "outputs": reads}
+    out.update({f"{comm * 1e3:g}ms{'' if read else '_no_outputs'}": per_step(path, comm, read)
+                for comm in (1e-3, 1e-2) for read in (True, False) if (comm, read) != (1e-3, True)})
     out["floor_1ms"] = statistics.median(f for _, f in pairs)
     out["over_floor"] = statistics.median(a / f for a, f in pairs)
     if kind == "reduced":  # the FMU the standalone one replaces: the same reduced plant hosted in Python
